@@ -1,0 +1,32 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>traj_gen</name>
+  <version>0.1.0</version>
+  <description>
+    Contact-implicit trajectory optimization of 3D legged robots (monopod, splayed-hip biped):
+    SymPy Euler-Lagrange dynamics, a Pyomo MPCC with Radau collocation and an epsilon-relaxation
+    ladder, planner and stitcher nodes, MCAP recording.
+  </description>
+  <maintainer email="traj-gen@example.org">traj_gen maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <depend>rclpy</depend>
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>trajectory_msgs</depend>
+  <depend>visualization_msgs</depend>
+  <depend>builtin_interfaces</depend>
+  <depend>traj_gen_msgs</depend>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-sympy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- pyomo, casadi and mcap have no rosdep keys: pip installs them (requirements.txt). -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
