@@ -1,0 +1,75 @@
+"""Stitching: hand-made segments with known geometry, joins continuous, bad joins named."""
+
+import numpy as np
+import pytest
+
+from traj_gen.errors import InvalidRequest
+from traj_gen.stitch import stitch
+from traj_gen.trajectory import Trajectory
+
+COORDS = ("x", "y", "z", "phi", "theta", "psi", "theta_hip", "theta_knee")
+
+
+def segment(task: str, nodes: int, speed: float, turn: float = 0.0, dt: float = 0.02) -> Trajectory:
+    """Base moving at ``speed`` along its heading, which eases from 0 to ``turn`` (smoothstep).
+
+    Starts at the origin with heading 0, as every planned segment does in its own frame.
+    """
+    m = 1 + 3 * nodes
+    t = np.linspace(0.0, nodes * dt, m)
+    s = t / t[-1]
+    psi = turn * (3 * s**2 - 2 * s**3)
+    dpsi = turn * (6 * s - 6 * s**2) / t[-1]
+    q = np.zeros((m, len(COORDS)))
+    dq = np.zeros_like(q)
+    q[:, 2] = 0.5
+    q[:, 5] = psi
+    dq[:, 5] = dpsi
+    dq[:, 0], dq[:, 1] = speed * np.cos(psi), speed * np.sin(psi)
+    # Positions by trapezoidal integration of the velocity, starting at the origin.
+    for axis in (0, 1):
+        q[1:, axis] = np.cumsum(0.5 * (dq[1:, axis] + dq[:-1, axis]) * np.diff(t))
+    grf = np.zeros((nodes, 1, 3))
+    grf[:, 0, 0] = 1.0  # a push along the local x axis: must rotate with the segment
+    return Trajectory(
+        robot="monopod", task=task, coordinates=COORDS, joints=("hip", "knee"), feet=("foot",),
+        t=t, q=q, dq=dq, ddq=np.zeros_like(q), node_times=t[::3], tau=np.zeros((nodes, 2)),
+        grf=grf, in_contact=np.zeros((nodes, 1), bool), slipping=np.zeros((nodes, 1), bool),
+        verification={"passed": True},
+    )
+
+
+def test_turn_then_straight_continues_along_the_new_heading():
+    turn = np.deg2rad(-45.0)
+    parts = [segment("steady", 10, 2.0), segment("turn", 20, 2.0, turn), segment("steady", 10, 2.0)]
+    whole = stitch(parts)
+    assert whole.n_nodes == 40
+    assert whole.q.shape == (1 + 3 * 40, len(COORDS))
+    assert np.all(np.diff(whole.t) > 0), "time must increase strictly across joins"
+    assert whole.duration == pytest.approx(sum(p.duration for p in parts))
+    # The last segment is rotated by the turn: heading and velocity direction both at -45 deg.
+    assert whole.q[-1, 5] == pytest.approx(turn)
+    assert np.arctan2(whole.dq[-1, 1], whole.dq[-1, 0]) == pytest.approx(turn)
+    # ... and its push, along its local x, now points along the new heading.
+    assert np.arctan2(whole.grf[-1, 0, 1], whole.grf[-1, 0, 0]) == pytest.approx(turn)
+    # Positions are continuous: no sample-to-sample step larger than speed * sample spacing.
+    steps = np.linalg.norm(np.diff(whole.q[:, :2], axis=0), axis=1)
+    assert steps.max() <= 2.0 * np.diff(whole.t).max() * 1.001
+    assert whole.verification["passed"] and len(whole.verification["join_gaps"]) == 2
+
+
+def test_a_join_that_does_not_fit_names_both_segments():
+    with pytest.raises(InvalidRequest, match=r"segment 0 \(steady\) and segment 1 \(decel\)"):
+        stitch([segment("steady", 5, 2.0), segment("decel", 5, 1.0)])
+
+
+def test_different_robots_are_refused():
+    other = segment("steady", 5, 2.0)
+    other.robot = "biped"
+    with pytest.raises(InvalidRequest, match="same robot"):
+        stitch([segment("steady", 5, 2.0), other])
+
+
+def test_empty_list_is_refused():
+    with pytest.raises(InvalidRequest, match="segments"):
+        stitch([])
