@@ -1,0 +1,222 @@
+"""Backends that go through Pyomo's SolverFactory and an NL file: "ipopt" and "pounce".
+
+Pyomo writes the NL file afresh on every solve (that costs a fraction of a second for a
+few thousand variables, small next to a stage). Warm starts: the primal point is the
+variable values; multipliers go out through the ``dual``, ``ipopt_zL_in`` and
+``ipopt_zU_in`` suffixes, which both Ipopt's AMPL driver and POUNCE read when
+``warm_start_init_point yes``. Signs are converted from the AMPL/Pyomo convention
+(``dual`` of an active ``<=`` row is negative when minimising, ``zL >= 0``, ``zU <= 0``)
+to the CasADi convention of :mod:`base` (``lam_g = -dual``, ``lam_x = -(zL + zU)``).
+Iterations and the exit message are parsed from the solver log.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import tempfile
+from typing import Any
+
+import numpy as np
+import pyomo.environ as pe
+from pyomo.opt import TerminationCondition
+
+from traj_gen.optimize.backends.base import (
+    SUCCESS_STATUSES,
+    ModelIndex,
+    SolveOptions,
+    SolveResult,
+    Stopwatch,
+    WarmStart,
+    map_ipopt_status,
+    violations,
+)
+
+# The EXIT lines Ipopt (and POUNCE, which mirrors them) print, as Ipopt status names.
+_EXIT_LINES: list[tuple[str, str]] = [
+    ("Optimal Solution Found", "Solve_Succeeded"),
+    ("Solved To Acceptable Level", "Solved_To_Acceptable_Level"),
+    ("Feasible point for square problem found", "Feasible_Point_Found"),
+    ("Maximum Number of Iterations Exceeded", "Maximum_Iterations_Exceeded"),
+    ("Maximum CPU time exceeded", "Maximum_CpuTime_Exceeded"),
+    ("Maximum wallclock time exceeded", "Maximum_WallTime_Exceeded"),
+    ("Maximum Wall Time Exceeded", "Maximum_WallTime_Exceeded"),
+    ("Converged to a point of local infeasibility", "Infeasible_Problem_Detected"),
+    ("Restoration Failed", "Restoration_Failed"),
+    ("Search Direction is becoming Too Small", "Search_Direction_Becomes_Too_Small"),
+    ("Iterates diverging", "Diverging_Iterates"),
+    ("Problem has too few degrees of freedom", "Not_Enough_Degrees_Of_Freedom"),
+    ("Stopping optimization at current point as requested by user", "User_Requested_Stop"),
+    ("Invalid number in NLP function or derivative detected", "Invalid_Number_Detected"),
+    ("Error in step computation", "Error_In_Step_Computation"),
+]
+
+# Fallback when the log has no EXIT line: Pyomo's termination condition.
+_TC_STATUS: dict[Any, str] = {
+    TerminationCondition.optimal: "Solve_Succeeded",
+    TerminationCondition.locallyOptimal: "Solve_Succeeded",
+    TerminationCondition.maxIterations: "Maximum_Iterations_Exceeded",
+    TerminationCondition.maxTimeLimit: "Maximum_WallTime_Exceeded",
+    TerminationCondition.infeasible: "Infeasible_Problem_Detected",
+}
+
+_ITER_RE = re.compile(r"Number of Iterations\.*:\s*(\d+)")
+_EXIT_RE = re.compile(r"EXIT:\s*(.+)")
+_FUNC_TIME_RE = re.compile(r"Total seconds in NLP function evaluations\s*=\s*([0-9.eE+-]+)")
+
+
+def parse_log(text: str) -> tuple[int | None, str | None, float | None]:
+    """(iterations, Ipopt status name, seconds in function evaluations) from a solver log."""
+    it = _ITER_RE.findall(text)
+    iterations = int(it[-1]) if it else None
+    raw = None
+    exits = _EXIT_RE.findall(text)
+    if exits:
+        line = exits[-1].strip()
+        raw = next((name for key, name in _EXIT_LINES if key.lower() in line.lower()), line)
+    ft = _FUNC_TIME_RE.findall(text)
+    return iterations, raw, (float(ft[-1]) if ft else None)
+
+
+def _suffix(model: pe.ConcreteModel, name: str, direction: Any) -> Any:
+    """The model's Suffix ``name`` (created on first use; the solver plugins look them up
+    by these exact names)."""
+    suf = model.component(name)
+    if suf is None:
+        suf = pe.Suffix(direction=direction)
+        model.add_component(name, suf)
+    elif not isinstance(suf, pe.Suffix):
+        raise ValueError(f"model component {name!r} exists and is not a Suffix")
+    else:
+        suf.set_direction(direction)
+    return suf
+
+
+class SolverFactoryBackend:
+    """A Pyomo SolverFactory solver that speaks NL/SOL and Ipopt's option set."""
+
+    def __init__(self, name: str, factory_name: str | None = None) -> None:
+        self.name = name
+        self.factory_name = factory_name or name
+        self.index: ModelIndex | None = None
+
+    def _factory(self) -> Any:
+        if self.factory_name == "pounce":
+            import pyomo_pounce  # noqa: F401  (registers 'pounce' with SolverFactory)
+        return pe.SolverFactory(self.factory_name)
+
+    def available(self) -> bool:
+        """True if the solver's executable resolves and runs."""
+        try:
+            return bool(self._factory().available(exception_flag=False))
+        except Exception:  # a missing plugin module, a broken executable, ...
+            return False
+
+    def prepare(self, model: pe.ConcreteModel) -> None:
+        """Index the model (for warm-start arrays) and declare the multiplier suffixes."""
+        self.index = ModelIndex.build(model)
+        _suffix(model, "dual", pe.Suffix.IMPORT_EXPORT)
+        _suffix(model, "ipopt_zL_out", pe.Suffix.IMPORT)
+        _suffix(model, "ipopt_zU_out", pe.Suffix.IMPORT)
+        _suffix(model, "ipopt_zL_in", pe.Suffix.EXPORT)
+        _suffix(model, "ipopt_zU_in", pe.Suffix.EXPORT)
+
+    def _export_multipliers(self, model: pe.ConcreteModel, warm: WarmStart) -> None:
+        idx = self.index
+        assert idx is not None and warm.lam_x is not None and warm.lam_g is not None
+        dual, zl, zu = model.dual, model.ipopt_zL_in, model.ipopt_zU_in
+        dual.clear()
+        zl.clear()
+        zu.clear()
+        for c, lam in zip(idx.constraints, warm.lam_g, strict=True):
+            dual[c] = -float(lam)
+        for v, lam in zip(idx.variables, warm.lam_x, strict=True):
+            zl[v] = max(-float(lam), 0.0)
+            zu[v] = min(-float(lam), 0.0)
+
+    def _import_multipliers(self, model: pe.ConcreteModel) -> tuple[np.ndarray, np.ndarray]:
+        idx = self.index
+        assert idx is not None
+        dual, zl, zu = model.dual, model.ipopt_zL_out, model.ipopt_zU_out
+        lam_g = np.array([-float(dual.get(c, 0.0)) for c in idx.constraints])
+        lam_x = np.array([-(float(zl.get(v, 0.0)) + float(zu.get(v, 0.0)))
+                          for v in idx.variables])
+        return lam_x, lam_g
+
+    def solve(self, model: pe.ConcreteModel, options: SolveOptions,
+              warm: WarmStart | None = None) -> SolveResult:
+        """Write the NL file, run the solver, load the point and the multipliers back."""
+        notes: list[str] = []
+        if self.index is None or not self.index.matches(model):
+            self.prepare(model)
+        idx = self.index
+        assert idx is not None
+        if warm is not None and warm.x is not None:
+            idx.set_primal(warm.x)
+        use_mult = bool(options.warm_start_multipliers and warm is not None
+                        and warm.has_multipliers)
+        if use_mult and (len(warm.lam_x) != idx.nx or len(warm.lam_g) != idx.ng):
+            notes.append("warm-start multipliers have the wrong size: ignored")
+            use_mult = False
+        if use_mult:
+            self._export_multipliers(model, warm)
+        else:
+            for name in ("dual", "ipopt_zL_in", "ipopt_zU_in"):
+                model.component(name).clear()
+        if options.iteration_callback is not None:
+            notes.append(f"iteration_callback is not supported by the {self.name} backend")
+
+        ipopt_opts = options.ipopt_options(use_mult)
+        # The log goes to a file, not the console; the summary (iteration count, EXIT line,
+        # timing) only appears from print_level 3 on.
+        ipopt_opts["print_level"] = max(int(ipopt_opts.get("print_level", 0)), 3)
+        fd, logfile = tempfile.mkstemp(prefix=f"traj_gen_{self.name}_", suffix=".log")
+        os.close(fd)
+        results = None
+        try:
+            with Stopwatch() as sw:
+                try:
+                    results = self._factory().solve(model, options=ipopt_opts, tee=False,
+                                                    logfile=logfile, load_solutions=True)
+                except Exception as exc:  # solver crashed / no .sol written
+                    notes.append(f"{type(exc).__name__}: {exc}")
+            with open(logfile, errors="replace") as fh:
+                log_text = fh.read()
+        finally:
+            os.unlink(logfile)
+
+        iterations, raw, func_time = parse_log(log_text)
+        if raw is None:
+            tc = results.solver.termination_condition if results is not None else None
+            raw = _TC_STATUS.get(tc, f"unknown ({tc})")
+        status = map_ipopt_status(raw)
+        lam_x, lam_g = self._import_multipliers(model) if results is not None else (None, None)
+        g_viol, b_viol = violations(idx)
+        try:
+            objective: float | None = float(pe.value(idx.objective.expr))
+        except (ValueError, ZeroDivisionError, OverflowError, TypeError):
+            objective = None
+        return SolveResult(
+            status=status,
+            success=status in SUCCESS_STATUSES and math.isfinite(g_viol),
+            iterations=iterations,
+            wall_time=sw.elapsed,
+            objective=objective,
+            constraint_violation=g_viol,
+            bound_violation=b_viol,
+            message="; ".join([raw, *notes]),
+            warm=WarmStart(x=idx.primal(), lam_x=lam_x, lam_g=lam_g),
+            raw_status=raw,
+            backend=self.name,
+            eval_time=func_time,
+            solver_time=None,
+        )
+
+
+def ipopt_executable_available() -> bool:
+    """True if an ``ipopt`` executable is on PATH or Pyomo can find one."""
+    if shutil.which("ipopt"):
+        return True
+    return SolverFactoryBackend("ipopt").available()
