@@ -1,0 +1,75 @@
+"""Heading overshoot and initial undershoot on hand-made heading profiles."""
+
+import numpy as np
+import pytest
+
+from traj_gen.analysis.turning import path_heading, system_heading, turn_metrics
+
+D = np.deg2rad
+
+
+def piecewise(t: np.ndarray, knots_t: list[float], knots_deg: list[float]) -> np.ndarray:
+    return D(np.interp(t, knots_t, knots_deg))
+
+
+T = np.linspace(0.0, 1.0, 1001)  # holds every knot below exactly
+
+
+def test_right_turn_with_undershoot_and_overshoot():
+    # Goes 10 deg the wrong way (left), then 60 deg right (15 past -45), settles at -45.
+    h = piecewise(T, [0, 0.1, 0.5, 0.8, 1.0], [0, 10, -60, -45, -45])
+    m = turn_metrics(T, h)
+    assert m.direction == -1
+    assert np.rad2deg(m.turn_angle) == pytest.approx(45.0)
+    assert np.rad2deg(m.overshoot) == pytest.approx(15.0)
+    assert m.overshoot_time == pytest.approx(0.5)
+    assert np.rad2deg(m.undershoot) == pytest.approx(10.0)
+    assert m.undershoot_time == pytest.approx(0.1)
+    # -45 is first reached on the way down from 10 to -60: at t = 0.1 + 0.4 * 55/70.
+    assert m.reach_time == pytest.approx(0.1 + 0.4 * 55 / 70, abs=1e-3)
+    assert m.as_dict()["overshoot_deg"] == pytest.approx(15.0)
+
+
+def test_left_turn_mirror_image():
+    h = piecewise(T, [0, 0.2, 0.6, 1.0], [0, -38, 70, 60])
+    m = turn_metrics(T, h)
+    assert m.direction == 1
+    assert np.rad2deg(m.undershoot) == pytest.approx(38.0)
+    assert np.rad2deg(m.overshoot) == pytest.approx(10.0)
+
+
+def test_clean_turn_has_neither():
+    h = piecewise(T, [0, 1.0], [0, -30])
+    m = turn_metrics(T, h)
+    assert m.overshoot == 0.0 and m.undershoot == 0.0
+    assert np.isnan(m.overshoot_time) and np.isnan(m.undershoot_time)
+
+
+def test_commanded_final_value():
+    # Ends at -40 but the command was -45: measured against the command there is no overshoot,
+    # against the last sample the 5 deg it ends short are not overshoot either (wrong side).
+    h = piecewise(T, [0, 1.0], [0, -40])
+    assert turn_metrics(T, h, final=D(-45)).overshoot == 0.0
+    late = piecewise(T, [0, 0.5, 1.0], [0, -50, -40])
+    assert np.rad2deg(turn_metrics(T, late, final=D(-45)).overshoot) == pytest.approx(5.0)
+    assert np.rad2deg(turn_metrics(T, late).overshoot) == pytest.approx(10.0)
+
+
+def test_undershoot_only_counts_before_the_turn_is_reached():
+    # After reaching -45 it swings back past the start (to +5): that is not initial undershoot.
+    h = piecewise(T, [0, 0.3, 0.6, 1.0], [0, -45, 5, -45])
+    m = turn_metrics(T, h)
+    assert m.undershoot == 0.0
+
+
+def test_headings_unwrap_and_ignore_rest():
+    psi = np.linspace(0, 3 * np.pi, 50)
+    assert np.allclose(system_heading(np.angle(np.exp(1j * psi))), psi)
+    a = np.linspace(np.pi / 2, 3 * np.pi / 2, 40)  # velocity turning through +-pi
+    dx, dy = np.cos(a), np.sin(a)
+    dx[:3] = dy[:3] = 0.0  # at rest: undefined
+    h = path_heading(dx, dy)
+    assert np.isnan(h[:3]).all()
+    assert np.allclose(h[3:], a[3:])
+    m = turn_metrics(np.arange(40.0), h)
+    assert m.direction == 1 and m.turn_angle == pytest.approx(a[-1] - a[3])
