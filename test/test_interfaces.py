@@ -38,7 +38,7 @@ def graph():
 
 def test_interfaces_have_the_documented_fields():
     req = PlanRequest()
-    assert PlanRequest.TASK_MONOPOD_HOP == "monopod_hop"
+    assert PlanRequest.TASK_MONOPOD_HOP == "monopod-hop"
     assert PlanRequest.FRICTION_PYRAMID == "pyramid"
     for field in ("robot", "task", "target_speed", "turn_angle", "friction", "mu", "nodes",
                   "seeds", "final_eps", "time_limit", "backend"):

@@ -7,8 +7,8 @@ string ROBOT_BIPED="biped"
 
 # Task; one of the TASK_* values.
 string task
-string TASK_MONOPOD_HOP="monopod_hop"
-string TASK_STEADY_STATE="steady_state"
+string TASK_MONOPOD_HOP="monopod-hop"
+string TASK_STEADY_STATE="steady-state"
 string TASK_ACCELERATION="acceleration"
 string TASK_DECELERATION="deceleration"
 string TASK_TURN="turn"

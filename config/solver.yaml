@@ -1,0 +1,36 @@
+# Ladder and solver defaults for traj_gen.optimize (read by optimize/planner.py).
+# Units: eps in the thesis's units (N*m contact, N*m/s friction, N flight bound); times in s.
+ladder:
+  eps_start: 1000.0          # first stage (J_initialize)
+  factor: 10.0               # eps divided by this per stage
+  final_eps: 1.0e-4          # overridden by the request's final_eps
+  torque_switch_eps: 1.0     # J_time while eps > this, then J_torque with the time cap
+  time_cap_factor: 2.0       # (3.39): sum h <= factor * duration of the previous stage
+  tol: 1.0e-6                # Ipopt tol (thesis Chapter 4)
+  mu_strategy: adaptive      # halved the first stage in the prototype
+  max_iter_first: 3000
+  max_iter: 1500
+  feasibility_tol: 1.0e-6    # stage success rule: max violation at an acceptable/max_iter point
+  warm_multipliers:          # pass the previous stage's multipliers (measured, formulation.md)
+    initialize: false
+    time: true
+    torque: true
+  warm_extra:                # Ipopt options used with multiplier warm starts
+    warm_start_bound_push: 1.0e-9
+    warm_start_mult_bound_push: 1.0e-9
+    mu_init: 1.0e-4
+  ipopt_extra: {}
+  print_level: 0
+seeding:
+  strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)
+  rate_range: 1.0            # |dq| range of the uniform strategy (SI per s)
+verify:                      # tolerances of optimize/verify.py
+  dynamics: 1.0e-4           # BW (BW*m for rotational rows)
+  collocation: 1.0e-5
+  compl_rtol: 1.0e-3
+  compl_atol: 1.0e-5           # N*m: a 1e-8 m gap error times 10 BW
+  cone: 1.0e-5
+  direction: 1.0e-4
+  foot_height: 1.0e-6
+  motor: 1.0e-6
+  bounds: 1.0e-6

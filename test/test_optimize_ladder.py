@@ -1,0 +1,96 @@
+"""A small monopod hop through the whole epsilon ladder, for both friction models, and the
+independent verifier on the result (including deliberately corrupted copies)."""
+
+from __future__ import annotations
+
+import copy
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from traj_gen.optimize.ladder import LadderConfig, schedule, stage_ok
+from traj_gen.optimize.planner import plan
+from traj_gen.optimize.verify import verify_trajectory
+from traj_gen.request import PlanRequest
+from traj_gen.tasks.monopod_hop import MonopodHopParams
+
+FINAL_EPS = 1e-2
+N = 14
+
+
+def _request(friction: str) -> PlanRequest:
+    return PlanRequest(friction=friction, mu=0.2, nodes=N, seeds=[0, 1, 2],
+                       max_seed_attempts=3, final_eps=FINAL_EPS, backend="casadi",
+                       target_speed=1.0)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    from traj_gen.model import load_robot
+
+    return load_robot("monopod")
+
+
+@pytest.fixture(scope="module", params=["cone", "pyramid"])
+def solved(request, robot):
+    friction = request.param
+    seen = []
+    traj = plan(_request(friction), progress=seen.append, robot=robot)
+    return friction, traj, seen
+
+
+def test_ladder_reaches_final_eps_and_verifies(solved, robot):
+    friction, traj, seen = solved
+    assert traj.success
+    assert traj.verification["passed"], traj.verification["failed"]
+    assert [s.eps for s in traj.stages][-1] == pytest.approx(FINAL_EPS)
+    assert [s.objective_name for s in traj.stages[:3]] == ["initialize", "time", "time"]
+    assert all(s.objective_name == "torque" for s in traj.stages[3:])
+    assert len(seen) >= len(traj.stages)  # progress called once per stage
+    assert traj.problem_size["complementarities"] == (2 if friction == "cone" else 6) * N
+    # the contact window carries >= 1 BW and the flight nodes carry ~0
+    bw = robot.total_mass * robot.g
+    first, last = MonopodHopParams().window(N)
+    lz = traj.grf[:, 0, 2]
+    flight = np.r_[0:first, last + 1:N]
+    assert lz[first:last + 1].min() >= bw * (1 - 1e-6)
+    assert lz[flight].max() <= FINAL_EPS * 1.01  # N
+    assert traj.in_contact[first:last + 1, 0].all() and not traj.in_contact[flight, 0].any()
+
+
+def test_verifier_flags_corrupted_state(solved, robot):
+    friction, traj, _ = solved
+    bad = copy.deepcopy(traj)
+    bad.q[7, bad.coordinates.index("theta_hip")] += 0.05  # one collocation point
+    rep = verify_trajectory(bad, robot, friction=friction, mu=0.2, eps=FINAL_EPS)
+    assert not rep["passed"]
+    assert "dynamics" in rep["failed"] and "collocation" in rep["failed"]
+
+
+def test_verifier_flags_grf_outside_cone(solved, robot):
+    friction, traj, _ = solved
+    bad = copy.deepcopy(traj)
+    n = int(np.argmax(bad.grf[:, 0, 2]))
+    bad.grf[n, 0, 0] = 0.5 * bad.grf[n, 0, 2]  # |lambda_t| = 0.5 lambda_z > 0.2 lambda_z
+    rep = verify_trajectory(bad, robot, friction=friction, mu=0.2, eps=FINAL_EPS)
+    assert "friction_cone" in rep["failed"]
+
+
+def test_schedule_follows_the_thesis():
+    st = schedule(LadderConfig(final_eps=1e-4))
+    assert [s.eps for s in st] == pytest.approx([1e3, 1e2, 10, 1, 0.1, 1e-2, 1e-3, 1e-4])
+    assert [s.objective for s in st] == ["initialize", "time", "time"] + ["torque"] * 5
+
+
+def test_stage_success_rule():
+    cfg = LadderConfig()
+    assert stage_ok("solved", 1.0, final=True, cfg=cfg)
+    assert stage_ok("acceptable", 1e-8, final=True, cfg=cfg)
+    assert not stage_ok("acceptable", 1e-2, final=False, cfg=cfg)
+    assert stage_ok("max_iter", 1e-8, final=False, cfg=cfg)
+    assert not stage_ok("max_iter", 1e-8, final=True, cfg=cfg)
+    assert not stage_ok("infeasible", 0.0, final=False, cfg=cfg)

@@ -1,0 +1,171 @@
+"""planner_node with real rclpy nodes in one process: publish + record, library, bad input.
+
+Solving tests (a real monopod hop at tiny N) are in test_ros_solve.py; here the solutions are
+hand-made fixtures (test_io_fixtures.fake_hop) handed to the node's publish-and-record path.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy is installed by scripts/bootstrap.sh")
+from rclpy.executors import MultiThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
+from test_io_fixtures import fake_hop  # noqa: E402
+from traj_gen_msgs.msg import ContactStates, SolveStats  # noqa: E402
+from traj_gen_msgs.srv import PlanTrajectory  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory  # noqa: E402
+
+from traj_gen.io.library import trajectory_id  # noqa: E402
+from traj_gen.io.mcap_io import iter_raw, read_records, read_trajectory  # noqa: E402
+from traj_gen.ros import convert  # noqa: E402
+from traj_gen.ros.planner_node import PlannerNode  # noqa: E402
+from traj_gen.ros.publishing import GRF_QOS, LATCHED_QOS  # noqa: E402
+
+
+class Graph:
+    def __init__(self, library: Path) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        self.planner = PlannerNode(context=self.context, parameter_overrides=[
+            Parameter("library_folder", value=str(library)),
+            Parameter("animate", value=False)])
+        self.client_node = Node("test_client", context=self.context)
+        for node in (self.planner, self.client_node):
+            self.executor.add_node(node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        self.plan = self.client_node.create_client(PlanTrajectory, "/planner/plan")
+        assert self.plan.wait_for_service(timeout_sec=10.0)
+
+    def call(self, client, request, timeout: float = 60.0):
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert future.done(), "no answer in time"
+        return future.result()
+
+    def subscribe(self, msg_type, topic: str, qos=LATCHED_QOS) -> list:
+        got: list = []
+        self.client_node.create_subscription(msg_type, topic, got.append, qos)
+        return got
+
+    def close(self) -> None:
+        self.planner.shutdown()
+        self.executor.shutdown()
+        self.planner.destroy_node()
+        self.client_node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.thread.join(timeout=5)
+
+
+@pytest.fixture
+def graph(tmp_path):
+    g = Graph(tmp_path / "library")
+    yield g
+    g.close()
+
+
+def wait_for(items: list, count: int = 1, timeout: float = 10.0) -> list:
+    deadline = time.monotonic() + timeout
+    while len(items) < count and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return items
+
+
+def hop_request(**fields) -> PlanTrajectory.Request:
+    req = PlanTrajectory.Request()
+    req.request.robot = "monopod"
+    req.request.task = "monopod-hop"
+    req.request.nodes = 12
+    req.request.seeds = [1]
+    for k, v in fields.items():
+        setattr(req.request, k, v)
+    return req
+
+
+def test_published_solution_equals_the_recording(graph, tmp_path):
+    traj = fake_hop()
+    outcome = graph.planner.deliver(traj, "0123456789abcdef", tmp_path / "library" / "x.mcap",
+                                    None, served=False)
+    assert outcome.success
+    joint = wait_for(graph.subscribe(JointTrajectory, "/planner/joint_trajectory"))
+    base = wait_for(graph.subscribe(MultiDOFJointTrajectory, "/planner/base_trajectory"))
+    grf = wait_for(graph.subscribe(ContactStates, "/planner/ground_reaction_forces", GRF_QOS),
+                   traj.n_nodes)
+    stats = wait_for(graph.subscribe(SolveStats, "/planner/solve_stats"))
+    # late subscribers (created after publishing) still get the solution: transient local
+    assert joint and base and stats and len(grf) == traj.n_nodes
+    path = Path(outcome.mcap_path)
+    raw = {m.topic: m for m in iter_raw(path)}
+    assert deserialize_message(raw["/planner/joint_trajectory"].data, JointTrajectory) == joint[0]
+    assert deserialize_message(raw["/planner/base_trajectory"].data,
+                               MultiDOFJointTrajectory) == base[0]
+    assert deserialize_message(raw["/planner/solve_stats"].data, SolveStats) == stats[0]
+    decoded = read_records(path, topics=["/planner/joint_trajectory",
+                                         "/planner/ground_reaction_forces"])
+    assert decoded[0].message == convert.to_dict(joint[0])
+    assert [r.message for r in decoded[1:]] == [convert.to_dict(m) for m in grf]
+    assert len(joint[0].points) == len(traj.t) and list(joint[0].joint_names) == ["hip", "knee"]
+    back = read_trajectory(path)
+    assert (back.q == traj.q).all() and (back.grf == traj.grf).all()
+
+
+def test_a_repeated_request_is_served_from_the_library(graph, tmp_path):
+    req = hop_request()
+    request = graph.planner.build_request(req.request)
+    tid = trajectory_id(request.to_dict())
+    path = graph.planner.library.path_for(request.task, tid)
+    graph.planner.deliver(fake_hop(), tid, path, None, served=False)
+    joint = graph.subscribe(JointTrajectory, "/planner/joint_trajectory")
+    response = graph.call(graph.plan, req, timeout=20.0)
+    assert response.success, response.message
+    assert "served from the library" in response.message
+    assert response.trajectory_id == tid and response.mcap_path == str(path)
+    assert response.stats.verified and response.stats.stage_count == 4
+    assert wait_for(joint, 1)
+
+
+BAD = [
+    ({"task": "moonwalk"}, "task", "monopod-hop"),
+    ({"task": ""}, "task", "allowed"),
+    ({"robot": "hexapod"}, "robot", "monopod"),
+    ({"nodes": 2}, "nodes", "4..400"),
+    ({"mu": -1.0}, "mu", "(0, 5]"),
+    ({"target_speed": 50.0}, "target_speed", "0..10"),
+    ({"turn_angle": 45.0}, "turn_angle", "allowed"),
+    ({"friction": "velcro"}, "friction", "pyramid"),
+    ({"extra_yaml": "{unclosed: ["}, "extra_yaml", "YAML"),
+    ({"extra_yaml": "{bogus: 1}"}, "extras.bogus", "allowed"),
+]
+
+
+def test_bad_input_gets_a_clear_error_and_the_node_keeps_serving(graph):
+    for fields, field, allowed in BAD:
+        response = graph.call(graph.plan, hop_request(**fields), timeout=20.0)
+        assert not response.success, fields
+        assert field in response.message and allowed in response.message, response.message
+    # still serving: a valid request (served from the library, so no solve is needed)
+    req = hop_request()
+    request = graph.planner.build_request(req.request)
+    tid = trajectory_id(request.to_dict())
+    graph.planner.deliver(fake_hop(), tid, graph.planner.library.path_for(request.task, tid),
+                          None, served=False)
+    assert graph.call(graph.plan, req, timeout=20.0).success
+
+
+def test_a_second_request_while_busy_is_refused(graph):
+    assert graph.planner._busy.acquire(blocking=False)  # a solve in progress
+    try:
+        response = graph.call(graph.plan, hop_request(), timeout=20.0)
+    finally:
+        graph.planner._busy.release()
+    assert not response.success and response.message.startswith("busy")

@@ -1,0 +1,140 @@
+"""``traj-gen``: the command line over the core (no ROS needed).
+
+    traj-gen plan monopod-hop --friction cone --mu 0.2 --seed 3 [--nodes 50]
+             [--final-eps 1e-4] [--backend auto] [--out FILE.npz]
+    traj-gen replay FILE.mcap [--rate R]
+
+Subcommands are argparse subparsers; each has a small ``_cmd_<name>`` function. Defaults come
+from config/experiments/<task>.yaml, then the command line overrides them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
+from traj_gen.trajectory import StageStats
+
+EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CANCELLED = 0, 1, 2, 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="traj-gen", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    plan = sub.add_parser("plan", help="plan one trajectory through the epsilon ladder")
+    plan.add_argument("task", help="task name, e.g. monopod-hop")
+    plan.add_argument("--friction", choices=("cone", "pyramid"))
+    plan.add_argument("--mu", type=float)
+    plan.add_argument("--seed", type=int, action="append", dest="seeds",
+                      help="seed to try (repeatable; default: the preset's list)")
+    plan.add_argument("--nodes", type=int)
+    plan.add_argument("--final-eps", type=float)
+    plan.add_argument("--target-speed", type=float)
+    plan.add_argument("--max-seed-attempts", type=int)
+    plan.add_argument("--time-limit", type=float, help="s, 0 = none")
+    plan.add_argument("--backend")
+    plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                      help="task parameter (yaml value), e.g. --set flight_time=0.1")
+    plan.add_argument("--out", help="write the Trajectory here (.npz)")
+    plan.set_defaults(func=_cmd_plan)
+    # The replay runner imports rclpy only when it runs, so `plan` works without ROS.
+    from traj_gen.ros.replay import add_replay_subparser
+
+    add_replay_subparser(sub)
+    return p
+
+
+def build_request(args: argparse.Namespace) -> Any:
+    """Preset (config/experiments/<task>.yaml) overridden by the command line."""
+    import yaml
+
+    from traj_gen.optimize.settings import experiment_preset
+    from traj_gen.request import PlanRequest
+
+    preset = experiment_preset(args.task)
+    fields = dict(preset.get("request") or {})
+    fields["task"] = args.task
+    extras = dict(preset.get("task") or {})
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise InvalidRequest("--set", f"expected KEY=VALUE, got {item!r}")
+        extras[key.strip()] = yaml.safe_load(value)
+    fields["extras"] = extras
+    cli = {"friction": args.friction, "mu": args.mu, "seeds": args.seeds,
+           "nodes": args.nodes, "final_eps": args.final_eps,
+           "target_speed": args.target_speed, "max_seed_attempts": args.max_seed_attempts,
+           "time_limit": args.time_limit, "backend": args.backend}
+    fields.update({k: v for k, v in cli.items() if v is not None})
+    return PlanRequest.from_dict(fields)
+
+
+def format_stage(s: StageStats, elapsed: float) -> str:
+    return (f"stage {s.index}  eps {s.eps:8.1e}  {s.objective_name:<10s} "
+            f"{s.status:<10s} iter {s.iterations:5d}  obj {s.objective:11.5g}  "
+            f"viol {s.constraint_violation:8.1e}  {s.wall_time:6.2f} s  (elapsed {elapsed:6.1f} s)")
+
+
+def format_problem_size(size: dict[str, int]) -> str:
+    rows = [("Total number of variables", "variables"),
+            ("Variables with only lower bounds", "variables_only_lower"),
+            ("Variables with lower and upper bounds", "variables_lower_and_upper"),
+            ("Variables with only upper bounds", "variables_only_upper"),
+            ("Total of equality constraints", "equality_constraints"),
+            ("Total inequality constraints", "inequality_constraints"),
+            ("Lower bound inequality constraints", "inequality_only_lower"),
+            ("Upper and lower bound inequality constraints", "inequality_lower_and_upper"),
+            ("Upper bound inequality constraints", "inequality_only_upper"),
+            ("Complementarities", "complementarities")]
+    lines = ["problem size (Table 4.1 tally):"]
+    lines += [f"  {label:<46s} {size[key]:>7d}" for label, key in rows if key in size]
+    return "\n".join(lines)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from traj_gen.optimize.planner import plan
+    from traj_gen.optimize.verify import format_report
+
+    request = build_request(args)
+    request.validate()
+    t0 = time.monotonic()
+    print(f"planning {request.task} ({request.robot}, {request.friction}, mu = {request.mu:g}, "
+          f"N = {request.nodes}, final eps = {request.final_eps:g}, seeds {request.seeds})",
+          flush=True)
+
+    def progress(s: StageStats) -> None:
+        print(format_stage(s, time.monotonic() - t0), flush=True)
+
+    try:
+        traj = plan(request, progress=progress)
+    except SolveFailed as exc:
+        print(f"FAILED: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    print(f"seed {traj.request.get('seed_used')} succeeded: duration {traj.duration:.4f} s, "
+          f"total {time.monotonic() - t0:.1f} s")
+    print(format_problem_size(traj.problem_size))
+    print(format_report(traj.verification))
+    if args.out:
+        path = traj.save(args.out)
+        print(f"saved {path}")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except InvalidRequest as exc:
+        print(f"invalid request: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    except Cancelled as exc:
+        print(f"cancelled: {exc}", file=sys.stderr)
+        return EXIT_CANCELLED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,85 @@
+"""The trajectory library: one MCAP file per solution, found again by the request's id.
+
+A trajectory id is a stable hash of the canonical request (the task parameters and seeds that
+decide the solution; the wall-time limit does not), so a repeated identical request is served
+from its file. Files are named ``<task>_<id>.mcap``; ``index.json`` lists them for people
+(it is rebuilt from the files when missing, so the files stay the source of truth).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DEFAULT_FOLDER = Path("~/.local/share/traj_gen/library")
+# Fields that do not change the solution and so are not part of the id.
+NON_IDENTIFYING = ("time_limit",)
+_ID = re.compile(r"^[0-9a-f]{16}$")
+
+
+def _canonical(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and value.is_integer():
+        return int(value) if abs(value) < 2**53 else value
+    if isinstance(value, str):
+        return value.strip()
+    return value
+
+
+def trajectory_id(request: dict[str, Any]) -> str:
+    """16 hex digits identifying the solution a request asks for."""
+    canon = {k: v for k, v in _canonical(request).items() if k not in NON_IDENTIFYING}
+    text = json.dumps(canon, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def is_id(text: str) -> bool:
+    return bool(_ID.match(text))
+
+
+class Library:
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder).expanduser()
+
+    def path_for(self, task: str, traj_id: str) -> Path:
+        safe = re.sub(r"[^A-Za-z0-9_-]+", "_", task) or "trajectory"
+        return self.folder / f"{safe}_{traj_id}.mcap"
+
+    def find(self, traj_id: str) -> Path | None:
+        if not is_id(traj_id) or not self.folder.is_dir():
+            return None
+        matches = sorted(self.folder.glob(f"*_{traj_id}.mcap"))
+        return matches[0] if matches else None
+
+    def add(self, traj_id: str, path: Path, info: dict[str, Any]) -> None:
+        """Record a new file in index.json (atomically)."""
+        index = self.index()
+        index[traj_id] = {"file": path.name, **info}
+        self.folder.mkdir(parents=True, exist_ok=True)
+        tmp = self.folder / "index.json.tmp"
+        tmp.write_text(json.dumps(index, indent=1, sort_keys=True, default=str))
+        os.replace(tmp, self.folder / "index.json")
+
+    def index(self) -> dict[str, Any]:
+        path = self.folder / "index.json"
+        try:
+            data = json.loads(path.read_text())
+            return data if isinstance(data, dict) else {}
+        except (OSError, ValueError):
+            found: dict[str, Any] = {}
+            for p in sorted(self.folder.glob("*_*.mcap")) if self.folder.is_dir() else []:
+                tid = p.stem.rsplit("_", 1)[-1]
+                if is_id(tid):
+                    found[tid] = {"file": p.name}
+            return found

@@ -1,0 +1,197 @@
+"""The epsilon ladder of 3.2.6: the schedule, the per-stage warm-start policy and the stage
+success rule. The ladder never knows which backend runs (it only sees backends.base types).
+
+Schedule: eps = eps_start (1000) with J_initialize, then J_time while eps > torque_switch_eps
+(1), then J_torque with the time cap (3.39) once eps <= 1; eps divided by ``factor`` (10) per
+stage down to ``final_eps`` (the last stage is exactly final_eps). The cap is
+``time_cap_factor`` (2) times T_max, the duration of the previous stage's solution (the
+thesis's "previous iteration", literally). Taking T_max from the last minimum-time stage
+instead was measured to fail: at eps >= 10 contact is barely enforced, so that duration is
+unphysically short and the cap then makes the torque stages (nearly) infeasible.
+
+Warm start: every stage starts from the previous stage's primal point. Multipliers are
+passed too when the policy for that stage's objective says so; if such a stage fails, it is
+retried once from the same primal point with cold multipliers (the fallback).
+
+Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
+if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
+at a point with violation <= feasibility_tol succeeds on an *intermediate* stage (the next,
+tighter stage starts from a feasible point and usually recovers) but not on the final stage.
+Everything else ("infeasible", "error", "time_limit", infeasible max_iter) fails the seed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import pyomo.environ as pe
+
+from traj_gen.errors import Cancelled
+from traj_gen.optimize.backends import SolveOptions, WarmStart
+from traj_gen.optimize.costs import WEIGHTS, objective_value
+from traj_gen.trajectory import StageStats
+
+
+@dataclass(frozen=True)
+class Stage:
+    index: int
+    eps: float
+    objective: str  # "initialize" | "time" | "torque"
+
+
+@dataclass
+class LadderConfig:
+    eps_start: float = 1e3
+    factor: float = 10.0
+    final_eps: float = 1e-4
+    torque_switch_eps: float = 1.0
+    time_cap_factor: float = 2.0
+    tol: float = 1e-6
+    mu_strategy: str | None = "adaptive"
+    max_iter_first: int = 3000
+    max_iter: int = 1500
+    feasibility_tol: float = 1e-6
+    # per objective: pass the previous stage's multipliers?
+    warm_multipliers: dict[str, bool] = field(
+        default_factory=lambda: {"initialize": False, "time": True, "torque": False})
+    warm_extra: dict[str, Any] = field(default_factory=lambda: {
+        "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4})
+    ipopt_extra: dict[str, Any] = field(default_factory=dict)
+    print_level: int = 0
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any] | None) -> LadderConfig:
+        data = dict(data or {})
+        known = {f for f in cls.__dataclass_fields__}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown ladder options {unknown}")
+        return cls(**data)
+
+
+def schedule(cfg: LadderConfig) -> list[Stage]:
+    """The stages from eps_start down to final_eps (inclusive)."""
+    stages: list[Stage] = []
+    eps = cfg.eps_start
+    index = 0
+    while True:
+        if index == 0:
+            obj = "initialize"
+        elif eps > cfg.torque_switch_eps * (1 + 1e-9):
+            obj = "time"
+        else:
+            obj = "torque"
+        stages.append(Stage(index, eps, obj))
+        if eps <= cfg.final_eps * (1 + 1e-9):
+            break
+        index += 1
+        eps = max(eps / cfg.factor, cfg.final_eps)
+    return stages
+
+
+@dataclass
+class LadderResult:
+    stages: list[StageStats]
+    success: bool
+    message: str = ""
+    fallbacks: int = 0
+
+
+def stage_ok(status: str, violation: float, final: bool, cfg: LadderConfig) -> bool:
+    """The stage success rule (module docstring)."""
+    feasible = violation <= cfg.feasibility_tol
+    if status == "solved":
+        return True
+    if status == "acceptable":
+        return feasible
+    if status == "max_iter":
+        return feasible and not final
+    return False
+
+
+def _snapshot(model: pe.ConcreteModel) -> list[tuple[Any, Any]]:
+    return [(v, v.value) for v in model.component_data_objects(pe.Var, descend_into=True)]
+
+
+def _restore(snap: list[tuple[Any, Any]]) -> None:
+    for v, val in snap:
+        v.set_value(val, skip_validation=True)
+
+
+def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
+               progress: Callable[[StageStats], None] | None = None,
+               should_stop: Callable[[], bool] | None = None,
+               deadline: float | None = None, seed: int | None = None) -> LadderResult:
+    """Run every stage on an already seeded and prepared problem. Raises Cancelled."""
+    stages = schedule(cfg)
+    stats: list[StageStats] = []
+    warm: WarmStart | None = None
+    t_max: float | None = None
+    fallbacks = 0
+    name = getattr(backend, "name", "")
+    stop = should_stop or (lambda: False)
+
+    def callback(_it: int, _obj: float, _inf: float) -> bool:
+        return bool(stop())
+
+    for st in stages:
+        if stop():
+            raise Cancelled(f"stopped before stage {st.index} (eps = {st.eps:g})")
+        w_time, w_torque = WEIGHTS[st.objective]
+        cap = 1e6
+        if st.objective == "torque":
+            cap = cfg.time_cap_factor * (t_max if t_max is not None else problem.duration())
+        problem.set_stage(st.eps, w_time, w_torque, cap)
+        final = st is stages[-1]
+        use_mult = bool(cfg.warm_multipliers.get(st.objective, False)) and warm is not None \
+            and warm.has_multipliers
+        snap = _snapshot(problem.m)
+        attempts = [use_mult, False] if use_mult else [False]
+        for attempt, mult in enumerate(attempts):
+            if attempt:
+                _restore(snap)
+                fallbacks += 1
+            remaining = None if deadline is None else deadline - time.monotonic()
+            if remaining is not None and remaining <= 0:
+                stats.append(StageStats(st.index, st.eps, st.objective, "time_limit", False, 0,
+                                        0.0, math.nan, math.nan, name))
+                return LadderResult(stats, False, "time limit reached", fallbacks)
+            extra = dict(cfg.ipopt_extra)
+            if mult:
+                extra.update(cfg.warm_extra)
+            opts = SolveOptions(
+                tol=cfg.tol, max_iter=cfg.max_iter_first if st.index == 0 else cfg.max_iter,
+                max_wall_time=remaining, mu_strategy=cfg.mu_strategy,
+                print_level=cfg.print_level, extra=extra, warm_start_multipliers=mult,
+                iteration_callback=callback if should_stop is not None else None)
+            res = backend.solve(problem.m, opts, warm if mult else None)
+            if stop():
+                raise Cancelled(f"stopped during stage {st.index} (eps = {st.eps:g})")
+            cv = float(max(res.constraint_violation, res.bound_violation))
+            ok = stage_ok(res.status, cv, final, cfg) and np.isfinite(cv)
+            s = StageStats(
+                index=st.index, eps=st.eps, objective_name=st.objective, status=res.status,
+                success=ok, iterations=int(res.iterations or 0), wall_time=float(res.wall_time),
+                objective=objective_value(problem, st.objective), constraint_violation=cv,
+                backend=res.backend or name)
+            if ok or attempt == len(attempts) - 1:
+                break
+        stats.append(s)
+        if progress is not None:
+            progress(s)
+        if not s.success:
+            msg = (f"seed {seed}: stage {st.index} (eps = {st.eps:g}, {st.objective}) "
+                   f"ended '{s.status}' with violation {cv:.2e}")
+            return LadderResult(stats, False, msg, fallbacks)
+        warm = res.warm
+        t_max = problem.duration()
+    return LadderResult(stats, True, "", fallbacks)
+
+
+def with_final_eps(cfg: LadderConfig, final_eps: float) -> LadderConfig:
+    return replace(cfg, final_eps=final_eps)

@@ -1,0 +1,126 @@
+"""plan(request) -> Trajectory: the one entry point of the optimizer.
+
+request -> robot (model layer) + task -> Problem -> backend.prepare once -> for each seed:
+seed the variables, run the epsilon ladder, extract the Trajectory, verify it independently;
+the first seed whose ladder succeeds *and* whose trajectory passes verification is returned.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from traj_gen.errors import Cancelled, SolveFailed
+from traj_gen.optimize.extract import extract_trajectory
+from traj_gen.optimize.ladder import LadderConfig, run_ladder
+from traj_gen.optimize.problem import Problem, ProblemSpec
+from traj_gen.optimize.seeding import seed_problem
+from traj_gen.optimize.settings import solver_settings
+from traj_gen.optimize.verify import VerifyTolerances, verify_trajectory
+from traj_gen.request import PlanRequest
+from traj_gen.tasks import get_task
+from traj_gen.trajectory import StageStats, Trajectory
+
+
+@dataclass
+class SeedAttempt:
+    seed: int
+    stages: list[StageStats]
+    message: str
+    verification: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class PlannerSettings:
+    ladder: LadderConfig
+    seeding: str = "consistent"
+    rate_range: float = 1.0
+    verify: VerifyTolerances = field(default_factory=VerifyTolerances)
+
+    @classmethod
+    def load(cls, overrides: dict[str, Any] | None = None) -> PlannerSettings:
+        data = solver_settings()
+        data.update(overrides or {})
+        seeding = dict(data.get("seeding") or {})
+        return cls(ladder=LadderConfig.from_dict(data.get("ladder")),
+                   seeding=str(seeding.get("strategy", "consistent")),
+                   rate_range=float(seeding.get("rate_range", 1.0)),
+                   verify=VerifyTolerances.from_dict(data.get("verify")))
+
+
+def load_robot_model(name: str) -> Any:
+    from traj_gen.model import load_robot
+
+    return load_robot(name)
+
+
+def build_problem(request: PlanRequest, robot: Any | None = None) -> tuple[Problem, Any, Any]:
+    """(problem with the task applied, task, task params) for a validated request."""
+    task = get_task(request.task)
+    params = task.params(request)
+    robot = robot if robot is not None else load_robot_model(request.robot)
+    spec = ProblemSpec(nodes=request.nodes, horizon=task.horizon(params),
+                       friction=request.friction, mu=request.mu)
+    problem = Problem(robot, spec)
+    task.apply(problem, params)
+    return problem, task, params
+
+
+def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = None,
+         should_stop: Callable[[], bool] | None = None, *,
+         settings: PlannerSettings | None = None, robot: Any | None = None) -> Trajectory:
+    """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled."""
+    from traj_gen.optimize.backends import get_backend
+    from traj_gen.optimize.problem_size import problem_size
+
+    request.validate()
+    settings = settings or PlannerSettings.load()
+    cfg = LadderConfig(**{**settings.ladder.__dict__, "final_eps": request.final_eps})
+    t_start = time.monotonic()
+    deadline = t_start + request.time_limit if request.time_limit > 0 else None
+    stop = should_stop or (lambda: False)
+
+    problem, task, params = build_problem(request, robot)
+    backend = get_backend(request.backend)
+    backend.prepare(problem.m)
+    size = dict(problem_size(problem.m))
+    size.setdefault("complementarities", len(problem.complementarity_constraints()))
+
+    attempts: list[SeedAttempt] = []
+    for seed in request.seeds[: request.max_seed_attempts]:
+        if stop():
+            raise Cancelled("stopped before seeding")
+        seed_problem(problem, seed, settings.seeding, settings.rate_range)
+        result = run_ladder(problem, backend, cfg, progress=progress, should_stop=should_stop,
+                            deadline=deadline, seed=seed)
+        if not result.success:
+            attempts.append(SeedAttempt(seed, result.stages, result.message))
+            if deadline is not None and time.monotonic() >= deadline:
+                break
+            continue
+        req = {**request.to_dict(), "seed_used": seed, "horizon": problem.spec.horizon,
+               "seeding": settings.seeding, "task_params": params.__dict__,
+               "fallbacks": result.fallbacks, "elapsed_s": time.monotonic() - t_start}
+        traj = extract_trajectory(problem, task.name, req, result.stages, size)
+        report = verify_trajectory(traj, problem.robot, friction=request.friction,
+                                   mu=request.mu, eps=cfg.final_eps,
+                                   horizon=problem.spec.horizon, tolerances=settings.verify)
+        add_task_checks(report, task.check(traj, params, problem.bw, cfg.final_eps))
+        traj.verification = report
+        if report["passed"]:
+            return traj
+        attempts.append(SeedAttempt(seed, result.stages,
+                                    f"seed {seed}: verification failed: {report['failed']}",
+                                    report))
+    tried = ", ".join(a.message for a in attempts) or "no seed tried"
+    raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts)
+
+
+def add_task_checks(report: dict[str, Any], checks: dict[str, tuple[float, float]]) -> None:
+    for name, (value, tol) in checks.items():
+        report["checks"][name] = {"max": float(value), "tol": float(tol),
+                                  "passed": bool(value <= tol)}
+    report["passed"] = all(c["passed"] for c in report["checks"].values())
+    report["failed"] = [k for k, c in report["checks"].items() if not c["passed"]]

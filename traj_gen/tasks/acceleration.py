@@ -1,0 +1,99 @@
+"""Acceleration of thesis Section 5.1.2, (5.5): from rest at the origin to the apex of the gait.
+
+Thesis conditions (node indices 0-based here):
+    q[0] = q_rest with x = 0 (all links stacked vertically, feet on the ground, facing +x),
+    dq[0] = 0 (set by bounds);
+    q_end = q_steady-state except x, dq_end = dq_steady-state (equality constraints), where
+    the steady-state state is the *apex* (first sample) of the steady-state gait at the same
+    speed (traj_gen/tasks/apex.py).
+No contact schedule: contact is free (contact-implicit), as in the thesis. Defaults: T = 1.0 s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from traj_gen.errors import InvalidRequest
+from traj_gen.tasks.apex import (
+    BIPED_COORDINATES,
+    ApexState,
+    apex_from_extras,
+    check_range,
+    constrain_end,
+    fix_start_state,
+    speed_of,
+    state_gap,
+    steady_state_prerequisite,
+    task_extras,
+)
+
+_EXTRA_KEYS = ("horizon", "apex", "apex_from")
+
+
+@dataclass(frozen=True)
+class AccelerationParams:
+    # The apex state as plain tuples, so the params stay JSON-ready (trajectory metadata).
+    apex_q: tuple[float, ...] = ()
+    apex_dq: tuple[float, ...] = ()
+    apex_source: str = ""
+    speed: float = 2.0  # m/s, the speed of the gait whose apex is the goal
+    horizon: float = 1.0  # s, T of (3.32)
+
+    def validate(self) -> AccelerationParams:
+        check_range("target_speed", self.speed, 0.0, 10.0, "m/s")
+        check_range("horizon", self.horizon, 0.05, 5.0, "s")
+        return self
+
+    @property
+    def apex(self) -> ApexState:
+        return ApexState(BIPED_COORDINATES, self.apex_q, self.apex_dq, self.apex_source)
+
+
+class Acceleration:
+    name = "acceleration"
+    robot = "biped"
+    Params = AccelerationParams
+
+    def params(self, request: Any) -> AccelerationParams:
+        extras = task_extras(request, self.name, _EXTRA_KEYS)
+        if getattr(request, "turn_angle", 0.0) not in (0, 0.0):
+            raise InvalidRequest("turn_angle", f"{self.name} does not turn; allowed: 0")
+        apex = apex_from_extras(extras, self.name)
+        return AccelerationParams(
+            apex_q=apex.q, apex_dq=apex.dq, apex_source=apex.source,
+            speed=speed_of(request, 2.0),
+            horizon=extras.get("horizon", 1.0)).validate()
+
+    def prerequisites(self, request: Any) -> list:
+        extras = dict(request.extras or {})
+        if extras.get("apex") is not None or extras.get("apex_from"):
+            return []
+        return [steady_state_prerequisite(request, speed_of(request, 2.0),
+                                          extras.get("horizon", 1.0))]
+
+    def horizon(self, params: AccelerationParams) -> float:
+        return params.horizon
+
+    def apply(self, problem: Any, params: AccelerationParams) -> None:
+        rest = np.asarray(problem.robot.q_rest, dtype=float).copy()
+        rest[problem.ci("x")] = 0.0
+        # (5.5) start: q_rest at the origin, at rest (bounds).
+        fix_start_state(problem, rest, np.zeros_like(rest))
+        # (5.5) end: the apex state of the gait, x free.
+        apex = params.apex
+        constrain_end(problem, "end_q", {c: apex.value(c) for c in apex.coordinates if c != "x"},
+                      rate=False)
+        constrain_end(problem, "end_dq", {c: apex.rate(c) for c in apex.coordinates}, rate=True)
+
+    def check(self, traj: Any, params: AccelerationParams, body_weight: float,
+              eps: float) -> dict[str, tuple[float, float]]:
+        from traj_gen.model import load_robot
+
+        rest = np.asarray(load_robot(traj.robot).q_rest, dtype=float).copy()
+        rest[traj.coordinates.index("x")] = 0.0
+        apex = params.apex
+        return {"task_start_rest": (state_gap(traj, 0, rest, np.zeros_like(rest)), 1e-6),
+                "task_end_apex": (state_gap(traj, -1, apex.q, apex.dq, skip_q=("x",)), 1e-6)}

@@ -1,0 +1,196 @@
+"""The apex state of a steady-state gait, and the boundary-condition helpers the biped tasks share.
+
+The apex state is the *start* state (q[0], dq[0]) of a solved steady-state gait: the gait
+starts at the apex of a flight phase (3.2.4: x0 = y0 = 0, z'0 = 0, z''[0, 1] = -g), so its
+first sample is the state the acceleration ends in (5.5), the deceleration starts from (5.6)
+and the turn starts from and (rotated) ends in (6.1)-(6.2).
+
+Where the apex comes from (in this order), read from the request's ``extras``:
+    ``apex``       {"q": [...], "dq": [...]} in the robot's coordinate order (SI), optionally
+                   with "source" (provenance text). Self-contained, so the request (and the
+                   library id hashed from it) carries the state it was planned from.
+    ``apex_from``  a trajectory file: .npz (Trajectory.save) or .mcap (traj_gen.io).
+The runner (traj_gen/runner.py) resolves a task's prerequisites (a steady-state request) to a
+Trajectory and writes its apex into ``extras["apex"]`` before planning.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from traj_gen.errors import InvalidRequest
+
+BIPED_COORDINATES = ("x", "y", "z", "phi", "theta", "psi", "theta_left_hip", "theta_left_knee",
+                     "theta_right_hip", "theta_right_knee")
+
+
+@dataclass(frozen=True)
+class ApexState:
+    """A state of the robot (SI: m, rad, m/s, rad/s) in ``coordinates`` order."""
+
+    coordinates: tuple[str, ...]
+    q: tuple[float, ...]
+    dq: tuple[float, ...]
+    source: str = ""
+
+    def value(self, name: str) -> float:
+        return self.q[self.coordinates.index(name)]
+
+    def rate(self, name: str) -> float:
+        return self.dq[self.coordinates.index(name)]
+
+    @property
+    def speed(self) -> float:
+        """Horizontal base speed |(x', y')| (m/s), the |v_steady-state| of (6.2)."""
+        return math.hypot(self.rate("x"), self.rate("y"))
+
+    def as_extras(self) -> dict[str, Any]:
+        return {"q": list(self.q), "dq": list(self.dq), "source": self.source}
+
+
+def apex_state(traj: Any, source: str = "") -> ApexState:
+    """The apex (start) state of a steady-state Trajectory."""
+    task = str(getattr(traj, "task", ""))
+    if task and task != "steady-state":
+        raise InvalidRequest("extras.apex_from", f"the apex comes from a steady-state "
+                             f"trajectory, got task {task!r}")
+    return ApexState(tuple(traj.coordinates), tuple(float(v) for v in traj.q[0]),
+                     tuple(float(v) for v in traj.dq[0]), source)
+
+
+def load_trajectory(path: str | Path) -> Any:
+    """A Trajectory from .npz (Trajectory.save) or .mcap (traj_gen.io.mcap_io)."""
+    path = Path(path).expanduser()
+    if not path.is_file():
+        raise InvalidRequest("extras.apex_from", f"no such trajectory file: {path}")
+    if path.suffix == ".npz":
+        from traj_gen.trajectory import Trajectory
+
+        return Trajectory.load(path)
+    if path.suffix == ".mcap":
+        from traj_gen.io.mcap_io import read_trajectory
+
+        return read_trajectory(path)
+    raise InvalidRequest("extras.apex_from", f"allowed: a .npz or .mcap file, got {path.name}")
+
+
+def apex_from_extras(extras: Mapping[str, Any], task: str) -> ApexState:
+    """The apex state named by ``extras`` (module docstring); InvalidRequest if absent."""
+    if extras.get("apex") is not None:
+        raw = extras["apex"]
+        if not isinstance(raw, Mapping) or "q" not in raw or "dq" not in raw:
+            raise InvalidRequest("extras.apex", "a mapping {q: [10 floats], dq: [10 floats]}")
+        q, dq = _vector("extras.apex.q", raw["q"]), _vector("extras.apex.dq", raw["dq"])
+        return ApexState(BIPED_COORDINATES, q, dq, str(raw.get("source", "")))
+    if extras.get("apex_from"):
+        path = str(extras["apex_from"])
+        return apex_state(load_trajectory(path), source=path)
+    raise InvalidRequest("extras.apex", f"{task} needs the apex state of a steady-state gait: "
+                         "give extras.apex {q, dq} or extras.apex_from (.npz/.mcap), or plan "
+                         "through traj_gen.runner, which solves the prerequisite")
+
+
+def _vector(name: str, value: Any) -> tuple[float, ...]:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidRequest(name, f"a list of {len(BIPED_COORDINATES)} numbers") from None
+    if arr.shape != (len(BIPED_COORDINATES),) or not np.all(np.isfinite(arr)):
+        raise InvalidRequest(name, f"a list of {len(BIPED_COORDINATES)} finite numbers "
+                             f"(order {list(BIPED_COORDINATES)}), got {value!r}")
+    return tuple(float(v) for v in arr)
+
+
+# ----- request parsing shared by the biped tasks --------------------------------------------
+
+def check_range(name: str, value: Any, lo: float, hi: float, unit: str) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or not lo <= value <= hi:
+        raise InvalidRequest(name, f"allowed range {lo:g}..{hi:g} {unit}, got {value!r}")
+
+
+def task_extras(request: Any, task: str, allowed: Iterable[str]) -> dict[str, Any]:
+    """The request's extras, rejecting unknown keys and a robot other than the biped."""
+    extras = dict(getattr(request, "extras", {}) or {})
+    allowed = list(allowed)
+    unknown = sorted(set(extras) - set(allowed))
+    if unknown:
+        raise InvalidRequest(f"extras.{unknown[0]}", f"unknown {task} parameter; allowed: "
+                             f"{allowed}")
+    if getattr(request, "robot", "biped") != "biped":
+        raise InvalidRequest("robot", f"{task} needs robot 'biped', got {request.robot!r}")
+    return extras
+
+
+def speed_of(request: Any, default: float) -> float:
+    v = getattr(request, "target_speed", None)
+    v = default if v is None else v
+    check_range("target_speed", v, 0.0, 10.0, "m/s")
+    return float(v)
+
+
+# ----- boundary conditions through Problem's accessors --------------------------------------
+
+def fix_start_state(problem: Any, q: Sequence[float], dq: Sequence[float],
+                    names: Iterable[str] | None = None) -> None:
+    """q[0] and dq[0] set by bounds (3.2.4: initial conditions were bounds)."""
+    coords = problem.robot.coordinates
+    for name in names if names is not None else coords:
+        i = coords.index(name)
+        problem.fix_start(name, float(q[i]))
+        problem.start_rate(name).fix(float(dq[i]))
+
+
+def constrain_end(problem: Any, label: str, values: Mapping[str, float], *, rate: bool) -> None:
+    """q_end (or dq_end) = values, as equality constraints (3.2.4: final conditions were
+    equality constraints)."""
+    names = list(values)
+    if not names:
+        return
+    acc = problem.end_rate if rate else problem.end
+    problem.add_constraint(label, index=names,
+                           rule=lambda m, name: acc(name) == float(values[name]))
+
+
+def set_coordinate_bounds(problem: Any, name: str, lo: float, hi: float) -> None:
+    """Override one coordinate's bounds at every sample (a task may override x, y, psi)."""
+    m, i = problem.m, problem.ci(name)
+    for n in m.N:
+        m.q0[n, i].setlb(lo)
+        m.q0[n, i].setub(hi)
+        for j in m.J:
+            m.q[n, j, i].setlb(lo)
+            m.q[n, j, i].setub(hi)
+
+
+# ----- what the apex-based tasks share -------------------------------------------------------
+
+def steady_state_prerequisite(request: Any, speed: float, horizon: float = 1.0) -> Any:
+    """The steady-state request whose apex an accel/decel/turn request needs: the same
+    robot, speed, N, friction, mu, final eps, seeds and backend (thesis: the same N = 100, or
+    150 at 4 m/s, and T = 1.0 s for all four tasks)."""
+    from traj_gen.request import PlanRequest
+
+    return PlanRequest(robot="biped", task="steady-state", target_speed=speed, turn_angle=0.0,
+                       friction=request.friction, mu=request.mu, nodes=request.nodes,
+                       seeds=list(request.seeds), max_seed_attempts=request.max_seed_attempts,
+                       final_eps=request.final_eps, time_limit=request.time_limit,
+                       backend=request.backend, extras={"horizon": horizon})
+
+
+def state_gap(traj: Any, sample: int, q: Sequence[float] | None, dq: Sequence[float] | None,
+              skip_q: Iterable[str] = (), skip_dq: Iterable[str] = ()) -> float:
+    """max |state - target| at one sample over the coordinates not skipped (SI)."""
+    gaps = [0.0]
+    for i, c in enumerate(traj.coordinates):
+        if q is not None and c not in skip_q:
+            gaps.append(abs(float(traj.q[sample, i]) - float(q[i])))
+        if dq is not None and c not in skip_dq:
+            gaps.append(abs(float(traj.dq[sample, i]) - float(dq[i])))
+    return max(gaps)

@@ -1,0 +1,161 @@
+"""Rapid turn of thesis Chapter 6, (6.1)-(6.2): from the apex of the gait to the same apex with
+the path and system heading turned by psi_turn.
+
+Sign convention: a positive ``turn_angle`` (deg, PlanRequest.turn_angle) is a *right* turn,
+clockwise seen from above, i.e. psi *decreasing* (psi is the world heading, counter-clockwise
+positive, docs/model.md), as the thesis calls its positive turns right turns. A negative angle
+turns left.
+
+Thesis conditions (node indices 0-based here), with the apex state (q_ss, dq_ss) of the
+steady-state gait at the same speed (apex.py; it starts at x = y = psi = 0):
+    (6.1) q[0] = q_ss, dq[0] = dq_ss (bounds);
+          q_end = q_ss except x, y, psi; dq_end = dq_ss except x', y' (equality constraints);
+    (6.2) psi_end = -psi_turn (right turn positive) and the final base velocity is the apex
+          velocity turned by the same angle: (x', y')_end = Rz(-psi_turn) (x', y')_ss.
+          The thesis writes (|v| cos psi_turn, |v| sin psi_turn), which is the same when the
+          apex velocity points along x; the rotated form is exact whatever the apex's lateral
+          velocity, so the turn's end joins the rotated gait with no jump (stitch.py).
+          ``final_velocity: heading`` uses the thesis's literal form instead.
+    x_end, y_end free.
+Departure: psi is bounded to within 90 deg of the start and of the end heading (the robot
+bound is |psi| < 90 deg, which would forbid any overshoot of a 90 deg turn, yet the thesis
+reports ~20 deg of it). Rz(psi) is the outermost rotation, so a wider psi has no singularity.
+Defaults: T = 1.0 s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from traj_gen.errors import InvalidRequest
+from traj_gen.tasks.apex import (
+    BIPED_COORDINATES,
+    ApexState,
+    apex_from_extras,
+    check_range,
+    constrain_end,
+    fix_start_state,
+    set_coordinate_bounds,
+    speed_of,
+    state_gap,
+    steady_state_prerequisite,
+    task_extras,
+)
+
+_EXTRA_KEYS = ("horizon", "apex", "apex_from", "final_velocity")
+FINAL_VELOCITY = ("rotated", "heading")
+TURN_LIMIT_DEG = 135.0
+
+
+@dataclass(frozen=True)
+class TurnParams:
+    # The apex state as plain tuples, so the params stay JSON-ready (trajectory metadata).
+    apex_q: tuple[float, ...] = ()
+    apex_dq: tuple[float, ...] = ()
+    apex_source: str = ""
+    turn_deg: float = 45.0  # deg, positive = right turn (psi decreasing)
+    speed: float = 2.0  # m/s, the gait's speed
+    horizon: float = 1.0  # s
+    final_velocity: str = "rotated"  # "rotated" (exact join) | "heading" (thesis (6.2) literal)
+
+    def validate(self) -> TurnParams:
+        check_range("turn_angle", self.turn_deg, -TURN_LIMIT_DEG, TURN_LIMIT_DEG, "deg")
+        check_range("target_speed", self.speed, 0.0, 10.0, "m/s")
+        check_range("horizon", self.horizon, 0.05, 5.0, "s")
+        if self.final_velocity not in FINAL_VELOCITY:
+            raise InvalidRequest("extras.final_velocity", f"allowed: {list(FINAL_VELOCITY)}, "
+                                 f"got {self.final_velocity!r}")
+        return self
+
+    @property
+    def apex(self) -> ApexState:
+        return ApexState(BIPED_COORDINATES, self.apex_q, self.apex_dq, self.apex_source)
+
+    @property
+    def delta(self) -> float:
+        """The change of psi (rad): -turn, since a positive turn is to the right."""
+        return -math.radians(self.turn_deg)
+
+    def final_psi(self) -> float:
+        return self.apex.value("psi") + self.delta
+
+    def final_velocity_xy(self) -> tuple[float, float]:
+        vx, vy = self.apex.rate("x"), self.apex.rate("y")
+        c, s = math.cos(self.delta), math.sin(self.delta)
+        if self.final_velocity == "heading":
+            v = math.hypot(vx, vy)
+            return v * math.cos(self.final_psi()), v * math.sin(self.final_psi())
+        return c * vx - s * vy, s * vx + c * vy
+
+
+class Turn:
+    name = "turn"
+    robot = "biped"
+    Params = TurnParams
+
+    def params(self, request: Any) -> TurnParams:
+        extras = task_extras(request, self.name, _EXTRA_KEYS)
+        apex = apex_from_extras(extras, self.name)
+        return TurnParams(
+            apex_q=apex.q, apex_dq=apex.dq, apex_source=apex.source,
+            turn_deg=float(getattr(request, "turn_angle", 45.0)),
+            speed=speed_of(request, 2.0), horizon=extras.get("horizon", 1.0),
+            final_velocity=extras.get("final_velocity", "rotated")).validate()
+
+    def prerequisites(self, request: Any) -> list:
+        extras = dict(request.extras or {})
+        if extras.get("apex") is not None or extras.get("apex_from"):
+            return []
+        return [steady_state_prerequisite(request, speed_of(request, 2.0),
+                                          extras.get("horizon", 1.0))]
+
+    def horizon(self, params: TurnParams) -> float:
+        return params.horizon
+
+    def apply(self, problem: Any, params: TurnParams) -> None:
+        apex = params.apex
+        psi0, psi_end = apex.value("psi"), params.final_psi()
+        # Heading within 90 deg of both ends (module docstring, departure).
+        set_coordinate_bounds(problem, "psi", min(psi0, psi_end) - math.pi / 2,
+                              max(psi0, psi_end) + math.pi / 2)
+        # (6.1) start: the apex state (bounds).
+        fix_start_state(problem, apex.q, apex.dq)
+        # (6.1) end: the apex pose and rates except x, y, psi and x', y'.
+        constrain_end(problem, "end_q", {c: apex.value(c) for c in apex.coordinates
+                                         if c not in ("x", "y", "psi")}, rate=False)
+        constrain_end(problem, "end_dq", {c: apex.rate(c) for c in apex.coordinates
+                                          if c not in ("x", "y")}, rate=True)
+        # (6.2): system heading and path heading turned by psi_turn.
+        vx, vy = params.final_velocity_xy()
+        constrain_end(problem, "end_heading", {"psi": psi_end}, rate=False)
+        constrain_end(problem, "end_velocity", {"x": vx, "y": vy}, rate=True)
+
+    def check(self, traj: Any, params: TurnParams, body_weight: float,
+              eps: float) -> dict[str, tuple[float, float]]:
+        apex = params.apex
+        idx = {c: i for i, c in enumerate(traj.coordinates)}
+        vx, vy = params.final_velocity_xy()
+        end_v = traj.dq[-1, [idx["x"], idx["y"]]]
+        return {"task_start_apex": (state_gap(traj, 0, apex.q, apex.dq), 1e-6),
+                "task_end_apex": (state_gap(traj, -1, apex.q, apex.dq,
+                                            skip_q=("x", "y", "psi"), skip_dq=("x", "y")), 1e-6),
+                "task_end_heading": (abs(float(traj.q[-1, idx["psi"]]) - params.final_psi()),
+                                     1e-6),
+                "task_end_velocity": (float(np.max(np.abs(end_v - [vx, vy]))), 1e-6)}
+
+
+def heading_errors(traj: Any, params: TurnParams) -> dict[str, float]:
+    """Final system-heading and path-heading errors (deg) against the commanded turn."""
+    idx = {c: i for i, c in enumerate(traj.coordinates)}
+    apex = params.apex
+    target_path = math.atan2(apex.rate("y"), apex.rate("x")) + params.delta
+    if params.final_velocity == "heading":
+        target_path = params.final_psi()
+    path = math.atan2(traj.dq[-1, idx["y"]], traj.dq[-1, idx["x"]])
+    wrap = lambda a: (a + math.pi) % (2 * math.pi) - math.pi  # noqa: E731
+    return {"system_deg": math.degrees(abs(wrap(traj.q[-1, idx["psi"]] - params.final_psi()))),
+            "path_deg": math.degrees(abs(wrap(path - target_path)))}
