@@ -104,7 +104,7 @@ def main() -> int:
         print(f"  solve time    {s.wall_time:.1f} s; demo total {total:.1f} s")
         print(f"  verified      {s.verified} (max dynamics residual "
               f"{s.max_dynamics_residual:.2e}, max complementarity {s.max_complementarity:.2e})")
-        print(f"  replay with   python -m traj_gen.ros.replay {response.mcap_path}")
+        print(f"  replay with   .venv/bin/traj-gen replay {response.mcap_path}")
         return 0
     finally:
         planner.shutdown()
