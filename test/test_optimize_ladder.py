@@ -60,6 +60,10 @@ def test_ladder_reaches_final_eps_and_verifies(solved, robot):
     assert lz[first:last + 1].min() >= bw * (1 - 1e-6)
     assert lz[flight].max() <= FINAL_EPS * 1.01  # N
     assert traj.in_contact[first:last + 1, 0].all() and not traj.in_contact[flight, 0].any()
+    # the slacks after every stage are kept, and the last snapshot is the returned solution
+    history = traj.extras["stage_history__foot_height"]
+    assert history.shape == (N, len(traj.stages), 1)
+    np.testing.assert_allclose(history[:, -1], traj.extras["foot_height"])
 
 
 def test_verifier_flags_corrupted_state(solved, robot):

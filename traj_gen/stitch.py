@@ -146,6 +146,7 @@ def stitch(
         key: np.concatenate([p.extras[key] for p in placed])
         for key in sorted(shared_extras)
         if all(p.extras[key].shape[:1] == (p.n_nodes,) for p in placed)
+        and len({p.extras[key].shape[1:] for p in placed}) == 1
     }
     result = Trajectory(
         robot=first.robot,

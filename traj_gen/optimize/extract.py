@@ -73,3 +73,18 @@ def node_extras(problem: Problem) -> dict[str, np.ndarray]:
     }
     out.update(problem.friction.extras(problem))
     return out
+
+
+STAGE_HISTORY_PREFIX = "stage_history__"
+
+
+def stage_history(snapshots: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Per-stage snapshots of node_extras stacked node-major: key -> (N, n_stages, ...).
+
+    Node-major so that the first axis stays the node axis of every extras array (stitching
+    concatenates extras along it). Stage k of the history is stage k of ``Trajectory.stages``.
+    """
+    if not snapshots:
+        return {}
+    return {f"{STAGE_HISTORY_PREFIX}{key}": np.stack([s[key] for s in snapshots], axis=1)
+            for key in snapshots[0]}

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from traj_gen.errors import Cancelled, SolveFailed
-from traj_gen.optimize.extract import extract_trajectory
+from traj_gen.optimize.extract import extract_trajectory, node_extras, stage_history
 from traj_gen.optimize.ladder import LadderConfig, run_ladder
 from traj_gen.optimize.problem import Problem, ProblemSpec
 from traj_gen.optimize.seeding import seed_problem
@@ -93,7 +93,16 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
         if stop():
             raise Cancelled("stopped before seeding")
         seed_problem(problem, seed, settings.seeding, settings.rate_range)
-        result = run_ladder(problem, backend, cfg, progress=progress, should_stop=should_stop,
+        history: list[dict[str, Any]] = []
+
+        def on_stage(stage: StageStats, history: list[dict[str, Any]] = history) -> None:
+            # The slacks after every stage: how they converge as eps falls (Section 4.3.3).
+            if stage.success:
+                history.append(node_extras(problem))
+            if progress is not None:
+                progress(stage)
+
+        result = run_ladder(problem, backend, cfg, progress=on_stage, should_stop=should_stop,
                             deadline=deadline, seed=seed)
         if not result.success:
             attempts.append(SeedAttempt(seed, result.stages, result.message))
@@ -104,6 +113,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                "seeding": settings.seeding, "task_params": params.__dict__,
                "fallbacks": result.fallbacks, "elapsed_s": time.monotonic() - t_start}
         traj = extract_trajectory(problem, task.name, req, result.stages, size)
+        traj.extras.update(stage_history(history))
         report = verify_trajectory(traj, problem.robot, friction=request.friction,
                                    mu=request.mu, eps=cfg.final_eps,
                                    horizon=problem.spec.horizon, tolerances=settings.verify)
