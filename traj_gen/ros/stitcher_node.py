@@ -14,9 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from traj_gen_msgs.srv import StitchTrajectories
 
@@ -120,19 +118,9 @@ class StitcherNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = StitcherNode()
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.shutdown()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    from traj_gen.ros.spin import run_node
+
+    run_node(StitcherNode, threads=2, args=args)
 
 
 if __name__ == "__main__":
