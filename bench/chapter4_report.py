@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from traj_gen.analysis.contact import (  # noqa: E402
+    DEFAULT_SLIP_SPEED,
     slip_friction_ratio,
     trajectory_effective_friction,
 )
@@ -51,6 +52,34 @@ ROW_NAMES = {
     "inequality_only_upper": "Upper bound inequality constraints",
     "complementarities": "Complementarity constraints (relaxed a*b <= eps)",
 }
+DISCUSSION = ["""
+## Where these numbers differ from the thesis, and why we think so
+
+* **Problem size.** Ours is smaller than Table 4.1 in every row (cone 5204 vs 6856 variables,
+  pyramid 5504 vs 8056). The reasons are formulation choices listed in docs/formulation.md;
+  the difference between the two models (pyramid - cone) is what the friction models add.
+* **The friction clip reproduces.** On sliding nodes the pyramid's ratio is 0.7071 = 1/sqrt(2)
+  in every run and the cone's is 1.000, as in Figures 4.5 and 4.8. The cone's minimum below 1
+  in one mu = 1.0 run is the last node of the contact window: there the foot's velocity
+  reverses inside the node, so the node-summed slip velocity of (3.36) cancels to ~0 while the
+  mean speed is 0.54 m/s, and the complementarity no longer forces the force onto the cone.
+  That is a property of summing the complementarity over collocation points, not a solver
+  error (the verifier checks the same summed quantity and passes).
+* **Cone vs pyramid time.** The thesis and the ICRA 2021 paper report the cone as the cheaper
+  model (at least 39 % faster). Here the median cone / pyramid ratio over the same seeds is
+  given above: the cone is faster on some seeds and slower on others, and the spread between
+  seeds is larger than the difference between the models. Per iteration the cone is not
+  cheaper: it has fewer variables but its trigonometric coupling (lambda_xy = lt (cos, sin))
+  adds Hessian terms, and the linear algebra (MUMPS) dominates the cost of an iteration.
+* **Slack convergence.** The contact gap paired with the force falls by 10x per stage (it
+  tracks eps / lambda_z), as the thesis observes; the force and slip-speed profiles keep moving
+  until eps <= 1e-3 here, because the torque objective keeps reshaping the trajectory between
+  stages (each stage starts from the previous one and may settle in a different local minimum).
+  The thesis's "practical accuracy at eps <= 1e-2" holds for the complementarity residuals, not
+  for the trajectory itself.
+* **Wall time.** 1-4 minutes per full ladder on this 2-core machine, far from the 20 s target of
+  the benchmark issue; see docs/benchmarks.md for where the time goes (KKT linear algebra).
+"""]
 RUN = re.compile(r"(?P<friction>cone|pyramid)_mu(?P<mu>[0-9.]+)_seed(?P<seed>\d+)")
 
 
@@ -125,7 +154,9 @@ def stage_table(runs: list[dict], friction: str, mu: float) -> list[str]:
 
 def friction_ratio(traj: Trajectory, robot) -> tuple[float, float, float, int]:
     ratio = trajectory_effective_friction(traj, robot)[:, 0]
-    slipping = traj.slipping[:, 0]
+    # Sliding, not creeping at the relaxation level: |V| * slack <= eps lets a foot under
+    # the cone creep at ~eps / slack, which the solver's 1 mm/s flag would count as slip.
+    slipping = traj.in_contact[:, 0] & (traj.extras["foot_speed_mean"][:, 0] > DEFAULT_SLIP_SPEED)
     values = ratio[slipping & np.isfinite(ratio)]
     if not values.size:
         return float("nan"), float("nan"), float("nan"), 0
@@ -140,12 +171,13 @@ def convergence_rows(traj: Trajectory) -> list[str]:
     if not hist:
         return ["(no stage history in this trajectory)"]
     loaded = traj.in_contact[:, 0]
-    rows = ["| stage | eps | max foot height on contact nodes (m) | max abs change of |lambda_t|"
-            " vs final (N) | max abs change of slip speed vs final (m/s) |"
+    rows = ["| stage | eps | max contact gap on loaded nodes (m) | max change of lambda_t"
+            " magnitude vs final (N) | max change of slip speed vs final (m/s) |"
             " max friction slack on slipping nodes (N) |", "|---:|---:|---:|---:|---:|---:|"]
     slipping = traj.slipping[:, 0]
     for k, st in enumerate(traj.stages):
-        height = hist["foot_height"][loaded, k, 0].max() / 3.0  # summed over 3 points
+        # The gap paired with lambda_z[n] in (3.37) (node n+1's), per collocation point.
+        height = hist["contact_gap"][loaded, k, 0].max() / 3.0
         d_lt = np.abs(hist["lambda_t"][:, k, 0] - hist["lambda_t"][:, -1, 0]).max()
         d_sv = np.abs(hist["slip_speed"][:, k, 0] - hist["slip_speed"][:, -1, 0]).max()
         slack = (hist["friction_slack"][slipping, k, 0].max()
@@ -231,7 +263,8 @@ def main(argv: list[str] | None = None) -> int:
 
     add("\n## Effective friction during slip\n")
     add("|lambda_t| / (mu lambda_z) on the nodes where the loaded foot slides (the solver's "
-        "slip flag: mean tangential foot speed over the node > 1 mm/s), the impact node "
+        "mean tangential foot speed over the node > 0.05 m/s, the analysis layer's slip "
+        "threshold), the impact node "
         "(first loaded node) left out. The thesis: the pyramid clips at about 0.707 for motion "
         "45 deg off-axis, the cone at 1.0.\n")
     add("| friction | mu | seed | slipping nodes | median ratio | min | max |")
@@ -245,12 +278,14 @@ def main(argv: list[str] | None = None) -> int:
 
     add("\n## How the slack variables converge as eps falls\n")
     add("For one cone run at mu = 0.2 (the slippery case of Figures 4.6-4.8): after each stage, "
-        "the foot height on the contact nodes (should go to 0), and how far |lambda_t| and the "
+        "the ground gap paired with the force on the loaded nodes (the gap of node n+1 in "
+        "(3.37), per collocation point; it should go to 0), and how far |lambda_t| and the "
         "slip speed still are from their final values.\n")
     pick = [r for r in runs if r["friction"] == "cone" and r["mu"] == 0.2 and r["traj"]]
     if pick:
         add(f"Run: seed {pick[0]['seed']}.\n")
         out.extend(convergence_rows(pick[0]["traj"]))
+    out.extend(DISCUSSION)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(out) + "\n")
     print(f"wrote {args.out} from {len(runs)} runs")
