@@ -17,6 +17,12 @@ test: setup
 	@$(PY) -m ruff check traj_gen test scripts bench
 	@$(PY) -m pytest
 
+bench: setup
+	@$(PY) bench/run.py
+
+bench-quick: setup
+	@$(PY) bench/run.py --quick
+
 lint: setup
 	@$(PY) -m ruff check traj_gen test scripts bench
 

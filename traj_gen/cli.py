@@ -2,6 +2,8 @@
 
     traj-gen plan monopod-hop --friction cone --mu 0.2 --seed 3 [--nodes 50]
              [--final-eps 1e-4] [--backend auto] [--out FILE.npz]
+    traj-gen run config/experiments/EXPERIMENT.yaml [--seeds 0 1 2] [--out DIR]
+    traj-gen report DIR... [--out FILE.md]
     traj-gen replay FILE.mcap [--rate R]
 
 Subcommands are argparse subparsers; each has a small ``_cmd_<name>`` function. Defaults come
@@ -42,8 +44,11 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--out", help="write the Trajectory here (.npz)")
     plan.set_defaults(func=_cmd_plan)
     # The replay runner imports rclpy only when it runs, so `plan` works without ROS.
+    from traj_gen.experiments_cli import add_report_subparser, add_run_subparser
     from traj_gen.ros.replay import add_replay_subparser
 
+    add_run_subparser(sub)
+    add_report_subparser(sub)
     add_replay_subparser(sub)
     return p
 

@@ -1,0 +1,567 @@
+"""Summaries and the markdown report of a benchmark run (bench/run.py writes the JSON).
+
+    python bench/report.py bench/results/<id>.json [--out docs/benchmarks.md]
+
+``summarize(runs, meta)`` turns the per-job records into per-case statistics, the ratios
+that hold across machines and the targets beside the measurements; ``render(result)`` is the
+markdown. Medians are over seeds; "successful" means plan() returned a trajectory that
+passed verification.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+# ----------------------------------------------------------------------------------------
+# statistics
+
+
+def med(values: list[Any]) -> float | None:
+    vals = [float(v) for v in values if v is not None and math.isfinite(float(v))]
+    return statistics.median(vals) if vals else None
+
+
+def _solves(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [r for r in runs if r.get("kind") == "solve" and not r.get("profile")]
+
+
+def slowest_case(runs: list[dict[str, Any]]) -> str | None:
+    """The case with the largest median process wall time of its casadi runs."""
+    by_case: dict[str, list[float]] = defaultdict(list)
+    for r in _solves(runs):
+        if r.get("backend") == "casadi" and r.get("status") != "skipped":
+            by_case[r["case"]].append(float(r.get("plan_s") or r.get("process_wall_s") or 0.0))
+    if not by_case:
+        return None
+    return max(by_case, key=lambda c: med(by_case[c]) or 0.0)
+
+
+def _stage_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    rows: dict[int, list[dict[str, Any]]] = defaultdict(list)
+    for r in runs:
+        for s in r.get("stages") or []:
+            rows[int(s["index"])].append(s)
+    out = []
+    for index in sorted(rows):
+        ss = rows[index]
+        out.append({"index": index, "eps": ss[0].get("eps"),
+                    "objective_name": ss[0].get("objective_name"), "reached": len(ss),
+                    "succeeded": sum(1 for s in ss if s.get("success")),
+                    "statuses": sorted({s.get("status") for s in ss}),
+                    "iterations_median": med([s.get("iterations") for s in ss]),
+                    "wall_median_s": med([s.get("wall_time") for s in ss]),
+                    "wall_max_s": max((s.get("wall_time") or 0.0) for s in ss),
+                    "eval_median_s": med([s.get("eval_s") for s in ss]),
+                    "solver_median_s": med([s.get("solver_s") for s in ss]),
+                    "linear_algebra_median_s": med([s.get("linear_algebra_s") for s in ss]),
+                    "fallback_solves": sum(max(len(s.get("calls") or []) - 1, 0) for s in ss)})
+    return out
+
+
+def _time_split(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per-iteration split over every solve of these runs (sums, so long stages weigh more)."""
+    calls = [c for r in runs for s in r.get("stages") or [] for c in s.get("calls") or []]
+    it = sum(int(c.get("iterations") or 0) for c in calls)
+    wall = sum(float(c.get("wall_s") or 0.0) for c in calls)
+    if not calls or it == 0:
+        return {}
+
+    def total(key: str) -> float | None:
+        vals = [c.get(key) for c in calls]
+        return None if any(v is None for v in vals) else float(sum(vals))
+
+    ev, solver, la = total("eval_s"), total("solver_s"), total("linear_algebra_s")
+    out: dict[str, Any] = {"iterations": it, "wall_s": wall, "ms_per_iter": 1e3 * wall / it}
+    if ev is not None:
+        out["eval_ms_per_iter"] = 1e3 * ev / it
+    if solver is not None:
+        out["solver_ms_per_iter"] = 1e3 * solver / it
+        out["outside_solver_ms_per_iter"] = 1e3 * (wall - solver) / it
+        if ev is not None:
+            out["internal_ms_per_iter"] = 1e3 * (solver - ev) / it
+            out["eval_fraction_of_solver"] = ev / solver if solver > 0 else None
+    if la is not None:
+        out["linear_algebra_ms_per_iter"] = 1e3 * la / it
+    breakdown: dict[str, float] = defaultdict(float)
+    for c in calls:
+        for k, v in (c.get("eval_breakdown") or {}).items():
+            breakdown[k] += float(v)
+    if breakdown:
+        out["eval_breakdown_ms_per_iter"] = {k: 1e3 * v / it for k, v in sorted(breakdown.items())}
+    return out
+
+
+def summarize_case(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    ok = [r for r in runs if r.get("success")]
+    size = next((r["problem_size"] for r in runs if r.get("problem_size")), {})
+    residuals: dict[str, dict[str, Any]] = {}
+    for r in ok:
+        for name, c in ((r.get("verification") or {}).get("checks") or {}).items():
+            cur = residuals.setdefault(name, {"max": None, "tol": c.get("tol")})
+            if c.get("max") is not None:
+                cur["max"] = c["max"] if cur["max"] is None else max(cur["max"], c["max"])
+    ladder = [r.get("ladder_s") for r in ok]
+    plan_ok = [r.get("plan_s") for r in ok]
+    return {
+        "seeds": [r.get("seed") for r in runs], "n": len(runs), "successes": len(ok),
+        "problem_size": size, "stages": _stage_table(runs),
+        "ladder_median_s": med(ladder), "ladder_min_s": min(ladder) if ladder else None,
+        "ladder_max_s": max(ladder) if ladder else None,
+        "plan_median_s": med(plan_ok),
+        "ladder_median_all_s": med([r.get("ladder_s") for r in runs]),
+        "iterations_median": med([r.get("iterations") for r in ok]),
+        "build_median_s": med([(r.get("build_problem_s") or 0) + (r.get("prepare_s") or 0)
+                               for r in runs if r.get("prepare_s") is not None]),
+        "objective_median": med([r.get("final_objective") for r in ok]),
+        "objective_min": min((r["final_objective"] for r in ok
+                              if r.get("final_objective") is not None), default=None),
+        "residuals": residuals, "time_split": _time_split(runs),
+        "failures": [{"seed": r.get("seed"), "status": r.get("status"),
+                      "failed_in": r.get("failed_in"),
+                      "message": (r.get("message") or "")[:300]} for r in runs
+                     if not r.get("success")],
+        "per_seed": {str(r.get("seed")): {"success": bool(r.get("success")),
+                                          "ladder_s": r.get("ladder_s"),
+                                          "iterations": r.get("iterations"),
+                                          "objective": r.get("final_objective")}
+                     for r in runs},
+    }
+
+
+def _ratio_rows(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+    """Per-seed a/b of ladder time and iterations on the seeds where both succeeded."""
+    seeds = sorted(set(a["per_seed"]) & set(b["per_seed"]), key=int)
+    both = [s for s in seeds if a["per_seed"][s]["success"] and b["per_seed"][s]["success"]]
+    t = [a["per_seed"][s]["ladder_s"] / b["per_seed"][s]["ladder_s"] for s in both
+         if b["per_seed"][s]["ladder_s"]]
+    it = [a["per_seed"][s]["iterations"] / b["per_seed"][s]["iterations"] for s in both
+          if b["per_seed"][s]["iterations"]]
+    return {"seeds_both_ok": [int(s) for s in both], "seeds_compared": [int(s) for s in seeds],
+            "time_ratio_median": med(t), "time_ratio_per_seed": t,
+            "iteration_ratio_median": med(it)}
+
+
+def summarize(runs: list[dict[str, Any]], meta: dict[str, Any]) -> dict[str, Any]:
+    cases: dict[str, dict[str, dict[str, Any]]] = defaultdict(dict)
+    groups: dict[str, dict[str, str]] = defaultdict(dict)
+    requests: dict[str, dict[str, Any]] = {}
+    by: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in _solves(runs):
+        by[(r["case"], r["backend"])].append(r)
+        requests[r["case"]] = r.get("request_resolved") or r.get("request") or {}
+        if r.get("group"):
+            groups[r["group"]][(r.get("request") or {}).get("friction", "")] = r["case"]
+    for (case, backend), rs in sorted(by.items()):
+        cases[case][backend] = summarize_case(sorted(rs, key=lambda r: r.get("seed", 0)))
+
+    ratios: dict[str, list[dict[str, Any]]] = {"cone_vs_pyramid": [], "backend_vs_casadi": [],
+                                               "build_vs_solve": []}
+    for group, members in sorted(groups.items()):
+        cone, pyr = members.get("cone"), members.get("pyramid")
+        if not (cone and pyr):
+            continue
+        for backend in sorted(set(cases[cone]) & set(cases[pyr])):
+            row = _ratio_rows(cases[cone][backend], cases[pyr][backend])
+            tr = row["time_ratio_median"]
+            row.update(group=group, backend=backend, cone=cone, pyramid=pyr,
+                       cone_faster_pct=None if tr is None else 100.0 * (1.0 - tr))
+            ratios["cone_vs_pyramid"].append(row)
+    for case, per in sorted(cases.items()):
+        for backend in sorted(per):
+            if backend != "casadi" and "casadi" in per:
+                row = _ratio_rows(per[backend], per["casadi"])
+                row.update(case=case, backend=backend)
+                ratios["backend_vs_casadi"].append(row)
+            s = per[backend]
+            if s["build_median_s"] is not None and s["plan_median_s"]:
+                ratios["build_vs_solve"].append({
+                    "case": case, "backend": backend, "build_median_s": s["build_median_s"],
+                    "plan_median_s": s["plan_median_s"],
+                    "ratio": s["build_median_s"] / s["plan_median_s"]})
+
+    builds: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r in runs:
+        if r.get("kind") == "build":
+            builds[f"{r['robot']} N={r['nodes']} {r['friction']}"].append(r)
+    build_summary = {}
+    keys = ("import_s", "load_robot_s", "build_problem_s", "problem_size_s", "model_index_s",
+            "casadi_conversion_s", "casadi_construction_s", "casadi_prepare_s", "nl_write_s",
+            "pyomo_total_s", "casadi_ready_s", "nl_ready_s", "process_wall_s")
+    for name, rs in sorted(builds.items()):
+        ok = [r for r in rs if r.get("status") == "ok"]
+        build_summary[name] = {"robot": rs[0]["robot"], "nodes": rs[0]["nodes"],
+                               "friction": rs[0]["friction"], "repeats": len(rs),
+                               "ok": len(ok), "problem_size": next(
+                                   (r["problem_size"] for r in ok if r.get("problem_size")), {}),
+                               **{k: med([r.get(k) for r in ok]) for k in keys},
+                               "errors": [r.get("message") for r in rs if r not in ok]}
+    derive = {r["robot"]: {k: r.get(k) for k in ("status", "fresh_load_s", "cached_load_s",
+                                                  "import_s", "derivation_stats", "message")}
+              for r in runs if r.get("kind") == "derive"}
+    prereqs = {r["case"]: {k: r.get(k) for k in ("status", "prerequisites", "message",
+                                                  "process_wall_s")}
+               for r in runs if r.get("kind") == "prereq"}
+    profile = next((r for r in runs if r.get("kind") == "solve" and r.get("profile")), None)
+    summary = {"cases": cases, "requests": requests, "ratios": ratios, "build": build_summary,
+               "derive": derive, "prerequisites": prereqs}
+    summary["targets"] = targets(summary, meta.get("targets") or {})
+    if profile is not None:
+        summary["profile"] = {k: profile.get(k) for k in (
+            "case", "backend", "seed", "overrides", "status", "plan_s", "ladder_s", "iterations",
+            "profile_stats")}
+        summary["profile"]["stages"] = _stage_table([profile])
+        summary["profile"]["time_split"] = _time_split([profile])
+    return summary
+
+
+# ----------------------------------------------------------------------------------------
+# targets
+
+
+def _setting(req: dict[str, Any]) -> str:
+    return (f"N={req.get('nodes')}, eps {req.get('final_eps'):g}, {req.get('friction')}, "
+            f"mu {req.get('mu')}")
+
+
+def targets(summary: dict[str, Any], goals: dict[str, Any]) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    cases, reqs = summary["cases"], summary["requests"]
+
+    def add(target: str, goal: str, measured: float | None, unit: str, comparable: bool,
+            setting: str, met: bool | None, distance: str) -> None:
+        rows.append({"target": target, "goal": goal, "measured": measured, "unit": unit,
+                     "comparable": comparable, "setting": setting,
+                     "met": met if comparable else None, "distance": distance})
+
+    for case, per in cases.items():
+        req = reqs.get(case, {})
+        task = req.get("task")
+        full = req.get("final_eps") == 1e-4
+        for backend, s in per.items():
+            rate = s["successes"] / s["n"] if s["n"] else None
+            if task == "monopod-hop":
+                goal = goals.get("monopod_hop_median_s", 20.0)
+                m = s["ladder_median_s"]
+                comp = full and req.get("nodes") == 50
+                add(f"monopod hop time ({case}, {backend})", f"<= {goal:g} s median", m, "s",
+                    comp, _setting(req), None if m is None else m <= goal,
+                    "no successful seed" if m is None else f"{m / goal:.2f}x the target")
+                sg = goals.get("monopod_success", 0.8)
+                add(f"monopod hop success ({case}, {backend})", f">= {100 * sg:.0f} %",
+                    None if rate is None else 100 * rate, "%", comp, _setting(req),
+                    None if rate is None else rate >= sg,
+                    f"{s['successes']}/{s['n']} seeds")
+            elif req.get("robot") == "biped":
+                if task == "turn":
+                    goal = goals.get("turn_median_s", 300.0)
+                    m = s["ladder_median_s"]
+                    comp = full and req.get("nodes") == 100
+                    add(f"biped turn time ({case}, {backend})", f"<= {goal:g} s median", m, "s",
+                        comp, _setting(req), None if m is None else m <= goal,
+                        "no successful seed" if m is None else f"{m / goal:.2f}x the target")
+                sg = goals.get("biped_success", 0.5)
+                add(f"biped success ({case}, {backend})", f">= {100 * sg:.0f} %",
+                    None if rate is None else 100 * rate, "%", full and req.get("nodes") == 100,
+                    _setting(req), None if rate is None else rate >= sg,
+                    f"{s['successes']}/{s['n']} seeds")
+    goal = goals.get("cone_faster_pct", 39.0)
+    for row in summary["ratios"]["cone_vs_pyramid"]:
+        req = reqs.get(row["cone"], {})
+        m = row["cone_faster_pct"]
+        add(f"cone faster than pyramid ({row['group']}, {row['backend']})",
+            f">= {goal:g} % faster", m, "%", req.get("final_eps") == 1e-4, _setting(req),
+            None if m is None else m >= goal,
+            "no seed where both succeeded" if m is None else
+            f"{m - goal:+.0f} points ({len(row['seeds_both_ok'])} seeds)")
+    goal = goals.get("biped_build_s", 10.0)
+    for name, b in summary["build"].items():
+        if b["robot"] != "biped":
+            continue
+        comp = b["nodes"] == 100
+        for label, key in (("Pyomo construction (load cached + build_problem)", "pyomo_total_s"),
+                           ("to a ready CasADi solver (+ conversion + nlpsol)", "casadi_ready_s")):
+            m = b.get(key)
+            add(f"biped model build, {label} ({name})", f"<= {goal:g} s", m, "s", comp,
+                f"N={b['nodes']}", None if m is None else m <= goal,
+                "not measured" if m is None else f"{m / goal:.2f}x the target")
+    for label, wanted in (("biped model build", "biped"), ("biped turn time", "turn"),
+                          ("cone faster than pyramid", "cone")):
+        if not any(r["target"].startswith(label) for r in rows):
+            rows.append({"target": label, "goal": "", "measured": None, "unit": "",
+                         "comparable": False, "setting": "", "met": None,
+                         "distance": f"not measured in this run (no {wanted} case)"})
+    return rows
+
+
+# ----------------------------------------------------------------------------------------
+# markdown
+
+
+def _f(x: Any, fmt: str = ".3g", none: str = "-") -> str:
+    if x is None:
+        return none
+    if isinstance(x, float) and not math.isfinite(x):
+        return none
+    return format(x, fmt) if isinstance(x, (int, float)) else str(x)
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return [*out, ""]
+
+
+def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
+    meta, summ = result["meta"], result["summary"]
+    mach = meta["machine"]
+    quick = meta["mode"] == "quick"
+    L: list[str] = ["# Benchmarks", ""]
+    if quick:
+        L += ["> **QUICK RUN** (`bench/run.py --quick`): tiny N, final eps 1e-2, one seed. It "
+              "checks the harness; its numbers are **not** the benchmark and are not "
+              "comparable with the targets. The full run is `make bench` "
+              "(`python bench/run.py`).", ""]
+    L += [f"Generated by `bench/report.py` from `{json_path or meta['run_id'] + '.json'}`.", "",
+          f"- command: `{meta['command']}` (run `{meta['run_id']}`, {meta['date']}, commit "
+          f"`{meta['commit']}`{' with uncommitted changes' if meta.get('dirty') else ''}, "
+          f"--jobs {meta['jobs']}, harness wall {_f(meta.get('harness_wall_s'), '.0f')} s)",
+          *([f"- **the jobs ran on more than one code version**: "
+             f"{', '.join(meta['commits_in_runs'])} (the tree changed during the run)"]
+            if len(meta.get("commits_in_runs") or []) > 1 else []),
+          f"- machine: {mach['nproc']} cores, {mach['cpu_model']}, {mach.get('mem_gib')} GiB, "
+          f"Python {mach['python']}, {mach['platform']}",
+          f"- load average at start {mach.get('loadavg_start')}, at end "
+          f"{mach.get('loadavg_end')} (the machine is shared: a load above 1 before a job "
+          "means it shared the cores; every job records its own load before/after)",
+          "- threads: " + ", ".join(f"{k}={v}" for k, v in mach["env"].items()),
+          "- packages: " + ", ".join(f"{k} {v}" for k, v in mach["packages"].items() if v), ""]
+
+    caps = meta["caps"]
+    L += ["## Caps", "",
+          "Per-stage wall-time caps decide most \"failures\" (trap 9), so here they are. "
+          "`stage_s` is each Ipopt solve's `max_wall_time` (applied by the harness's timing "
+          "wrapper; a stage that hits it ends `time_limit` and fails the seed), `run_s` the "
+          "request's `time_limit` (the planner's deadline for build + ladder + verification), "
+          "`hard_s` when the process is killed. Iteration caps are the ladder's "
+          "(config/solver.yaml: max_iter_first 3000, max_iter 1500).", ""]
+    L += _table(["caps set", "stage_s", "run_s", "hard_s"],
+                [[k, _f(v.get("stage_s")), _f(v.get("run_s")), _f(v.get("hard_s"))]
+                 for k, v in caps.items() if isinstance(v, dict)])
+    L += [f"Backends: {', '.join(caps['backends'])} (casadi = the embedded default; every "
+          "other installed backend beside it).", ""]
+
+    L += ["## Targets", "", "Measured against the issue's targets; nothing is tuned to them. "
+          "Times are the ladder's wall time (sum of stage solves) median over successful "
+          "seeds.", ""]
+    rows = []
+    for t in summ["targets"]:
+        met = {True: "yes", False: "**no**", None: "-"}[t["met"]]
+        dist = t["distance"] if t["comparable"] or not t["setting"] else (
+            f"n/a: setting differs ({t['distance']})")
+        rows.append([t["target"], t["goal"], _f(t["measured"], ".3g") + (
+            f" {t['unit']}" if t["measured"] is not None else ""), t["setting"], met, dist])
+    L += _table(["target", "goal", "measured", "setting", "met", "distance"], rows)
+
+    L += ["## Model build", "", "SymPy derivation into an empty cache (per robot, own "
+          "process):", ""]
+    L += _table(["robot", "fresh load (derive) s", "cached load s", "simplify s", "codegen s",
+                 "status"],
+                [[r, _f(d.get("fresh_load_s")), _f(d.get("cached_load_s"), ".2g"),
+                  _f((d.get("derivation_stats") or {}).get("simplify_s")),
+                  _f((d.get("derivation_stats") or {}).get("codegen_s")),
+                  d.get("status") or "-"] for r, d in summ["derive"].items()])
+    L += ["Model construction per robot and N (median over repeats, each a fresh process; "
+          "robot loaded from the cache). *Pyomo* = load + build_problem; *CasADi ready* = "
+          "Pyomo + conversion + nlpsol construction (symbolic Hessian); *NL ready* = Pyomo + "
+          "ModelIndex + writing the NL file, which pounce/ipopt pay again at every stage.", ""]
+    L += _table(["model", "vars", "eq", "ineq", "compl", "load s", "build_problem s",
+                 "problem_size s", "CasADi convert s", "nlpsol s", "NL write s", "Pyomo s",
+                 "CasADi ready s", "NL ready s", "repeats"],
+                [[name, _f(b["problem_size"].get("variables"), "d"),
+                  _f(b["problem_size"].get("equality_constraints"), "d"),
+                  _f(b["problem_size"].get("inequality_constraints"), "d"),
+                  _f(b["problem_size"].get("complementarities"), "d"),
+                  _f(b["load_robot_s"], ".2g"), _f(b["build_problem_s"]),
+                  _f(b["problem_size_s"]), _f(b["casadi_conversion_s"]),
+                  _f(b["casadi_construction_s"]), _f(b["nl_write_s"]), _f(b["pyomo_total_s"]),
+                  _f(b["casadi_ready_s"]), _f(b["nl_ready_s"]), f"{b['ok']}/{b['repeats']}"]
+                 for name, b in summ["build"].items()])
+
+    L += ["## Cases", ""]
+    for case, per in summ["cases"].items():
+        req = summ["requests"].get(case, {})
+        L += [f"### {case}", "",
+              f"Request: `{json.dumps({k: v for k, v in req.items() if k != 'extras'})}`"
+              + (f", extras `{json.dumps(req.get('extras'))}`" if req.get("extras") else ""),
+              ""]
+        if case in summ.get("prerequisites", {}):
+            p = summ["prerequisites"][case]
+            L += [f"Prerequisite: {p.get('status')}; "
+                  + "; ".join(f"{q['task']} from "
+                              f"{q.get('from_benchmark_run') or 'runner resolver'} "
+                              f"(seed {q.get('seed_used')}, resolved in "
+                              f"{_f(q.get('resolve_s'))} s)"
+                              for q in (p.get("prerequisites") or []))
+                  + (f" {p.get('message')}" if p.get("message") else "")
+                  + " (not counted in the times below)", ""]
+        first = next(iter(per.values()))
+        size = first["problem_size"]
+        if size:
+            L += ["Problem size: " + ", ".join(f"{k} {v}" for k, v in size.items()), ""]
+        L += _table(["backend", "success", "ladder median s", "min", "max", "plan() median s",
+                     "iterations median", "final objective median (min)", "build+prepare s"],
+                    [[b, f"{s['successes']}/{s['n']}", _f(s["ladder_median_s"]),
+                      _f(s["ladder_min_s"]), _f(s["ladder_max_s"]), _f(s["plan_median_s"]),
+                      _f(s["iterations_median"], ".0f"),
+                      f"{_f(s['objective_median'], '.6g')} ({_f(s['objective_min'], '.6g')})",
+                      _f(s["build_median_s"])] for b, s in per.items()])
+        for b, s in per.items():
+            L += [f"Stages, {b} (medians over the seeds that reached the stage; eval = "
+                  "function/derivative evaluation, solver = the solver's own total, LA = "
+                  "linear algebra where the backend reports it):", ""]
+            L += _table(["stage", "eps", "objective", "reached", "ok", "statuses",
+                         "iterations", "wall s", "max wall s", "eval s", "solver s", "LA s",
+                         "fallback solves"],
+                        [[str(r["index"]), _f(r["eps"], ".0e"), str(r["objective_name"]),
+                          str(r["reached"]), str(r["succeeded"]), ", ".join(r["statuses"]),
+                          _f(r["iterations_median"], ".0f"), _f(r["wall_median_s"]),
+                          _f(r["wall_max_s"]), _f(r["eval_median_s"]), _f(r["solver_median_s"]),
+                          _f(r["linear_algebra_median_s"]), str(r["fallback_solves"])]
+                         for r in s["stages"]])
+            if s["residuals"]:
+                L += ["Max verification residuals over successful seeds: " + ", ".join(
+                    f"{k} {_f(v['max'], '.1e')} (tol {_f(v['tol'], '.0e')})"
+                    for k, v in s["residuals"].items()), ""]
+            if s["failures"]:
+                L += ["Failures: " + "; ".join(
+                    f"seed {f['seed']}: {f['status']}"
+                    + (f" in {f['failed_in']}" if f.get("failed_in") else "")
+                    + (f" ({f['message'][:160]})" if f.get("message") else "")
+                    for f in s["failures"]), ""]
+
+    L += ["## Time per iteration", "",
+          "Sums over every solve of the case's runs. casadi: eval = CasADi's t_wall of "
+          "nlp_f/grad_f/g/jac_g/hess_l, solver = t_wall_total of the nlpsol call, internal = "
+          "solver - eval (everything Ipopt does itself), LA = Ipopt's PDSystemSolverTotal "
+          "(KKT factorizations and solves with MUMPS, inertia corrections; from "
+          "print_timing_statistics in Ipopt's output_file), outside = the backend's Python "
+          "around the call. pounce/ipopt: solver = \"Total seconds in ...\" of the log, eval "
+          "and LA = its timing statistics (POUNCE: TotalFunctionEvaluations and the "
+          "LinearSystem* entries), outside = NL write + process start + SOL read.", ""]
+    rows = []
+    for case, per in summ["cases"].items():
+        for b, s in per.items():
+            t = s["time_split"]
+            if not t:
+                continue
+            rows.append([case, b, str(t["iterations"]), _f(t["ms_per_iter"]),
+                         _f(t.get("eval_ms_per_iter")), _f(t.get("internal_ms_per_iter")),
+                         _f(t.get("linear_algebra_ms_per_iter")),
+                         _f(t.get("outside_solver_ms_per_iter")),
+                         _f(None if t.get("eval_fraction_of_solver") is None
+                            else 100 * t["eval_fraction_of_solver"], ".0f")])
+    L += _table(["case", "backend", "iterations", "ms/iter (wall)", "eval ms/iter",
+                 "internal ms/iter", "LA ms/iter", "outside ms/iter", "eval % of solver"], rows)
+
+    r = summ["ratios"]
+    L += ["## Ratios", "", "These should hold across machines (same seeds, same run).", ""]
+    L += ["Cone vs pyramid (ladder time cone/pyramid per seed, median; seeds where both "
+          "succeeded):", ""]
+    L += _table(["group", "backend", "seeds both ok", "time cone/pyramid", "cone faster by",
+                 "iterations cone/pyramid"],
+                [[x["group"], x["backend"], str(x["seeds_both_ok"]),
+                  _f(x["time_ratio_median"]), _f(x["cone_faster_pct"], ".0f") + " %",
+                  _f(x["iteration_ratio_median"])] for x in r["cone_vs_pyramid"]]
+                or [["-", "-", "-", "-", "-", "-"]])
+    L += ["Backend vs casadi (ladder time backend/casadi per seed, median):", ""]
+    L += _table(["case", "backend", "seeds both ok", "time ratio", "iteration ratio"],
+                [[x["case"], x["backend"], str(x["seeds_both_ok"]), _f(x["time_ratio_median"]),
+                  _f(x["iteration_ratio_median"])] for x in r["backend_vs_casadi"]]
+                or [["-", "-", "-", "-", "-"]])
+    L += ["Model build vs solve (build_problem + backend.prepare inside plan(), over the whole "
+          "plan() wall time; medians):", ""]
+    L += _table(["case", "backend", "build s", "plan() s", "build / plan"],
+                [[x["case"], x["backend"], _f(x["build_median_s"]), _f(x["plan_median_s"]),
+                  _f(x["ratio"], ".2f")] for x in r["build_vs_solve"]] or [["-"] * 5])
+
+    prof = summ.get("profile")
+    L += ["## Profile", ""]
+    if prof and prof.get("profile_stats"):
+        ov = prof.get("overrides") or {}
+        L += [f"cProfile of one extra run of `{prof['case']}` ({prof['backend']}, seed "
+              f"{prof['seed']}{', overrides ' + json.dumps(ov) if ov else ''}): "
+              f"{prof['status']}, plan() {_f(prof['plan_s'])} s, ladder {_f(prof['ladder_s'])} "
+              f"s, {prof['iterations']} iterations (under the profiler, so slower than the "
+              "timed runs). cProfile sees Python only: the time inside CasADi/Ipopt's C++ "
+              "shows as the nlpsol call, split below by the backend's own timers.", ""]
+        t = prof.get("time_split") or {}
+        if t:
+            L += [f"Backend split: {_f(t.get('ms_per_iter'))} ms/iteration wall, eval "
+                  f"{_f(t.get('eval_ms_per_iter'))} ms, internal (linear algebra etc.) "
+                  f"{_f(t.get('internal_ms_per_iter'))} ms, outside the solver "
+                  f"{_f(t.get('outside_solver_ms_per_iter'))} ms"
+                  + ("; eval per function (ms/iteration): " + ", ".join(
+                      f"{k} {_f(v)}" for k, v in t["eval_breakdown_ms_per_iter"].items())
+                     if t.get("eval_breakdown_ms_per_iter") else ""), ""]
+        L += ["Top 25 by cumulative time:", ""]
+        L += _table(["ncalls", "tottime s", "cumtime s", "function"],
+                    [[str(p["ncalls"]), _f(p["tottime_s"]), _f(p["cumtime_s"]),
+                      f"`{p['function']}`"] for p in prof["profile_stats"]["cumulative"]])
+        L += ["Top 15 by own time:", ""]
+        L += _table(["ncalls", "tottime s", "cumtime s", "function"],
+                    [[str(p["ncalls"]), _f(p["tottime_s"]), _f(p["cumtime_s"]),
+                      f"`{p['function']}`"] for p in prof["profile_stats"]["tottime"][:15]])
+    else:
+        L += ["No profile in this run (`--profile CASE` or `--profile slowest`).", ""]
+
+    L += ["## Reproduce", "",
+          "```", "make bench          # python bench/run.py  (full set; hours, run it alone)",
+          "make bench-quick    # python bench/run.py --quick  (checks the harness, ~2 min)",
+          "python bench/run.py --resume            # continue an interrupted run",
+          "python bench/report.py bench/results/<id>.json --out docs/benchmarks.md", "```", "",
+          "Cases, seeds, caps and targets: bench/cases.yaml. Per-job logs and records: "
+          f"bench/results/{meta['run_id']}/ (not meant for git).", ""]
+    return "\n".join(L)
+
+
+def write_markdown(result: dict[str, Any], path: str | Path,
+                   json_path: str | Path | None = None) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    shown = json_path
+    if json_path is not None:
+        try:
+            shown = Path(json_path).resolve().relative_to(Path(__file__).resolve().parents[1])
+        except ValueError:
+            shown = json_path
+    path.write_text(render(result, shown))
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description="render a benchmark JSON as markdown")
+    p.add_argument("json", help="bench/results/<id>.json")
+    p.add_argument("--out", default=None, help="default: docs/benchmarks.md (full), "
+                                              "<json>.md (quick)")
+    p.add_argument("--resummarize", action="store_true",
+                   help="recompute the summary from the runs (after a change to this file)")
+    args = p.parse_args(argv)
+    result = json.loads(Path(args.json).read_text())
+    if args.resummarize:
+        result["summary"] = summarize(result["runs"], result["meta"])
+    root = Path(__file__).resolve().parents[1]
+    out = args.out or (Path(args.json).with_suffix(".md") if result["meta"]["mode"] == "quick"
+                       else root / "docs" / "benchmarks.md")
+    write_markdown(result, out, args.json)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,18 @@
+# Thesis 6.3.1, Table 6.1: rapid right turn of 45 deg at 0.5 m/s, (6.1)-(6.2): apex of the
+# steady-state gait to the same apex with system and path heading turned. Positive turn_angle
+# = right turn = psi decreasing (traj_gen/tasks/turn.py). Prerequisite: the 0.5 m/s gait.
+name: biped_turn_right45_05ms
+thesis: {section: "6.3.1, Table 6.1", reference: turn_45_0.5}
+task: turn
+turn_angle: 45           # deg, + right / - left
+robot: biped
+target_speed: 0.5          # m/s
+N: 100                   # thesis: N = 100 (150 at 4 m/s)
+T: 1.0                     # s, expected time
+friction: cone             # the thesis's novel cone (Chapter 4)
+mu: 0.2                    # not stated for Ch. 5-6; 0.2 = Chapter 4's slippery surface
+seeds: [0, 1, 2, 3, 4]     # thesis: 5 trajectories per experiment
+final_eps: 1.0e-4          # thesis: eps <= 1e-4 for every Chapter 5-6 trajectory
+backend: auto
+params:
+  final_velocity: rotated  # exact join with the rotated gait; "heading" = (6.2) literally

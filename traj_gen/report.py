@@ -1,0 +1,249 @@
+"""``traj-gen report``: a markdown report of experiment folders, thesis-style, beside the thesis.
+
+For each folder (written by traj_gen/runner.py: results.json + seed_<k>.npz) it lists
+    * the seeds: success, final objective, trajectory duration, ladder iterations and wall
+      time of every seed on this machine, and the optimum (lowest objective);
+    * the Table 6.1 / 6.2 statistics over the *successful* seeds: mean and variance (ms^2)
+      and standard deviation (ms) of the trajectory, air, contact and slip durations, the
+      contact and slip shares and, for turns, the system-heading overshoot and undershoot;
+      steady states add average speed, gait class and the periodicity gaps;
+    * the thesis's own numbers for the same experiment (config/thesis_reference.yaml);
+    * the figures of the optimum (traj_gen.analysis.plots.plot_all) next to the markdown.
+All metrics come from traj_gen.analysis.summarize (definitions and thresholds:
+docs/analysis.md); nothing is recomputed here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROWS = (  # (label, summary key, scale to the table's unit)
+    ("trajectory duration [ms]", "duration", 1e3),
+    ("air time [ms]", "air_time", 1e3),
+    ("contact time [ms]", "contact_time", 1e3),
+    ("slip time [ms]", "slip_time", 1e3),
+)
+THESIS_KEYS = {"duration": "duration", "air_time": "air", "contact_time": "contact",
+               "slip_time": "slip"}
+
+
+def thesis_reference() -> dict[str, Any]:
+    from traj_gen.optimize.settings import load_yaml
+
+    return dict(load_yaml("thesis_reference.yaml").get("experiments") or {})
+
+
+def load_results(folder: str | Path) -> dict[str, Any]:
+    path = Path(folder) / "results.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: not an experiment folder (run traj-gen run first)")
+    return json.loads(path.read_text())
+
+
+def summaries(folder: str | Path, index: dict[str, Any], robot: Any) -> dict[int, dict]:
+    """summarize() of every successful seed's trajectory, by seed."""
+    from traj_gen.analysis import summarize, turning
+    from traj_gen.trajectory import Trajectory
+
+    out = {}
+    for rec in index["seeds"]:
+        if rec.get("success") and rec.get("file"):
+            traj = Trajectory.load(Path(folder) / rec["file"])
+            s = summarize(traj, robot)
+            if "turn_system" in s:
+                # analysis.turning reads request["turn_angle"] as psi *increasing*; our turns
+                # are positive to the right (psi decreasing, tasks/turn.py). The final heading
+                # is constrained to the target, so measure against the last sample instead.
+                for which in ("system", "path"):
+                    s[f"turn_{which}"] = turning.trajectory_turn(
+                        traj, use_request=False, which=which).as_dict()
+            out[rec["seed"]] = s
+    return out
+
+
+def _stats(values: list[float]) -> tuple[float, float, float]:
+    """(mean, variance, std) with the population variance (ddof 0), nan when empty."""
+    if not values:
+        return math.nan, math.nan, math.nan
+    arr = np.asarray(values, dtype=float)
+    return float(arr.mean()), float(arr.var()), float(arr.std())
+
+
+def _fmt(x: Any, digits: int = 2) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, (list, tuple)):
+        return " to ".join(_fmt(v, digits) for v in x)
+    if isinstance(x, str):
+        return x
+    if not math.isfinite(float(x)):
+        return "-"
+    return f"{float(x):.{digits}f}"
+
+
+def _seed_wall(index: dict[str, Any]) -> float:
+    return float(sum(r.get("wall_time_s") or 0.0 for r in index["seeds"]))
+
+
+def _seed_table(index: dict[str, Any]) -> list[str]:
+    lines = ["| seed | success | objective | duration [ms] | stages | iterations | wall [s] |"
+             " note |", "|---|---|---|---|---|---|---|---|"]
+    for r in index["seeds"]:
+        stages = r.get("stages") or []
+        iters = sum(int(s.get("iterations", 0)) for s in stages)
+        note = "optimum" if r.get("optimum") else ""
+        if r.get("resumed"):
+            note = f"{note}, resumed".lstrip(", ")
+        if not r.get("success"):
+            note = (r.get("message") or ", ".join(r.get("failed_checks") or []))[:120]
+            note = note.replace("|", "/")
+        lines.append(f"| {r['seed']} | {'yes' if r.get('success') else 'no'} | "
+                     f"{_fmt(r.get('objective'), 4)} | {_fmt(1e3 * r['duration_s']) if r.get('duration_s') else '-'} | "  # noqa: E501
+                     f"{len(stages)} | {iters} | {_fmt(r.get('wall_time_s'), 1)} | {note} |")
+    return lines
+
+
+def _stage_table(index: dict[str, Any]) -> list[str]:
+    """The optimum's ladder, stage by stage (where the time goes)."""
+    best = next((r for r in index["seeds"] if r.get("optimum")), None)
+    if best is None:
+        return []
+    lines = [f"Ladder of the optimum (seed {best['seed']}):", "",
+             "| stage | eps | objective | status | iterations | wall [s] |",
+             "|---|---|---|---|---|---|"]
+    for s in best.get("stages") or []:
+        lines.append(f"| {s['index']} | {s['eps']:.0e} | {s['objective_name']} | {s['status']} "
+                     f"| {s['iterations']} | {s['wall_time']:.1f} |")
+    return lines
+
+
+def _stats_table(sums: dict[int, dict], ref: dict[str, Any], is_turn: bool) -> list[str]:
+    lines = ["| quantity | mean | variance [ms^2] | std [ms] | thesis mean | thesis 'variance' |",
+             "|---|---|---|---|---|---|"]
+    for label, key, scale in ROWS:
+        mean, var, std = _stats([scale * s[key] for s in sums.values()])
+        tk = THESIS_KEYS[key]
+        lines.append(f"| {label} | {_fmt(mean)} | {_fmt(var)} | {_fmt(std)} | "
+                     f"{_fmt(ref.get(f'{tk}_mean_ms'))} | {_fmt(ref.get(f'{tk}_var_ms'))} |")
+    mean, _, std = _stats([100 * s["contact_share"] for s in sums.values()])
+    lines.append(f"| contact share [% of duration] | {_fmt(mean)} | | {_fmt(std)} | "
+                 f"{_fmt(ref.get('contact_share_pct'))} | |")
+    mean, _, std = _stats([100 * s["slip_share_of_contact"] for s in sums.values()])
+    lines.append(f"| slip share [% of contact] | {_fmt(mean)} | | {_fmt(std)} | "
+                 f"{_fmt(ref.get('slip_share_of_contact_pct'))} | |")
+    if is_turn:
+        for which, key, tref in (("system", "overshoot_deg", "overshoot_deg"),
+                                 ("system", "undershoot_deg", "undershoot_deg")):
+            vals = [s[f"turn_{which}"][key] for s in sums.values() if f"turn_{which}" in s]
+            mean, _, std = _stats(vals)
+            thesis = ref.get(tref, ref.get(tref.replace("_deg", "_range_deg")))
+            lines.append(f"| {which} heading {key.replace('_deg', '')} [deg] | {_fmt(mean)} | "
+                         f"| {_fmt(std)} | {_fmt(thesis)} | |")
+    return lines
+
+
+def _optimum_lines(best: dict[str, Any]) -> list[str]:
+    lines = [f"Optimum: average velocity {best['average_velocity']:.3f} m/s, mean speed "
+             f"{best['mean_speed']:.3f} m/s, gait **{best['gait']}**, Froude "
+             f"{best['froude']:.2f}, net rate {best['net_rate']:.2f} m/s^2."]
+    if "periodicity" in best:
+        p = best["periodicity"]
+        lines.append(f"Periodicity (5.1): q gap {p['q_gap']:.1e} ({p['worst_q']}), dq gap "
+                     f"{p['dq_gap']:.1e} ({p['worst_dq']}), phase closure {p['closure']:.1e}.")
+    if "turn_system" in best:
+        t, pth = best["turn_system"], best["turn_path"]
+        lines.append(f"Turn: system heading {t['initial_deg']:.2f} -> {t['final_deg']:.2f} deg "
+                     f"(overshoot {t['overshoot_deg']:.2f}, undershoot "
+                     f"{t['undershoot_deg']:.2f}); path heading overshoot "
+                     f"{pth['overshoot_deg']:.2f} deg, undershoot {pth['undershoot_deg']:.2f}.")
+    return lines
+
+
+def experiment_section(folder: str | Path, out_md: Path, robot: Any, plots: bool,
+                       refs: dict[str, Any]) -> list[str]:
+    folder = Path(folder)
+    index = load_results(folder)
+    req = index["request"]
+    sums = summaries(folder, index, robot)
+    ref_key = (index.get("thesis") or {}).get("reference")
+    ref = refs.get(ref_key, {}) if ref_key else {}
+    is_turn = req.get("task") == "turn"
+    lines = [f"## {index['experiment']}", "",
+             f"Task `{req['task']}`, v = {req.get('target_speed')} m/s, turn "
+             f"{req.get('turn_angle', 0)} deg, N = {req['nodes']}, T = "
+             f"{(req.get('extras') or {}).get('horizon', '-')} s, {req['friction']} mu = "
+             f"{req['mu']}, final eps = {req['final_eps']:g}; preset `{index.get('preset')}`; "
+             f"thesis {(index.get('thesis') or {}).get('section', '-')}.", "",
+             f"**{index['success_count']} of {index['seed_count']} seeds succeeded** "
+             f"(ladder to final eps and independent verification). Sum of the seeds' solve "
+             f"times {_seed_wall(index):.0f} s; this run of the runner took "
+             f"{index['wall_time_s']:.0f} s with {index['workers']} worker(s) on "
+             f"{index['machine']['cpus']} shared cores"
+             + (" (seeds marked resumed were solved by an earlier, interrupted run and read "
+                "back; their wall time is the planner's own)" if any(
+                    r.get("resumed") for r in index["seeds"]) else "") + ".", ""]
+    for p in index.get("prerequisites") or []:
+        solve = p.get("solve_time_s")
+        lines.append(f"Prerequisite {p['task']} (apex state): seed {p.get('seed_used')}, "
+                     f"resolved in {p['resolve_time_s']:.0f} s"
+                     + (f" (its solve took {solve:.0f} s)" if solve else "") + ".")
+    lines += ["", *_seed_table(index), "", *_stage_table(index), ""]
+    if sums:
+        lines += [f"Statistics over the {len(sums)} successful seeds (population variance):",
+                  "", *_stats_table(sums, ref, is_turn), ""]
+        best_seed = index.get("optimum_seed")
+        if best_seed in sums:
+            lines += [*_optimum_lines(sums[best_seed]), ""]
+    if ref:
+        lines += [f"Thesis reference `{ref_key}` ({ref.get('source', '')})"
+                  + (f": {ref['note']}" if ref.get("note") else "."), ""]
+    else:
+        lines += ["The thesis gives no numbers for this experiment.", ""]
+    if plots and index.get("optimum_file"):
+        lines += _plots(folder / index["optimum_file"], out_md, index["experiment"], robot)
+    return lines
+
+
+def _plots(traj_file: Path, out_md: Path, name: str, robot: Any) -> list[str]:
+    from traj_gen.analysis.plots import plot_all
+    from traj_gen.trajectory import Trajectory
+
+    fig_dir = out_md.parent / f"{out_md.stem}_figures" / name
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    paths = plot_all(Trajectory.load(traj_file), robot, fig_dir)
+    lines = ["Figures of the optimum:", ""]
+    for label, path in paths.items():
+        rel = Path(path).relative_to(out_md.parent)
+        lines.append(f"![{name} {label}]({rel.as_posix()})")
+    return [*lines, ""]
+
+
+def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = True,
+                 command: str = "") -> Path:
+    """Write the markdown report of ``folders`` to ``out``; return its path."""
+    from traj_gen.model import load_robot
+
+    out_md = Path(out)
+    out_md.parent.mkdir(parents=True, exist_ok=True)
+    refs = thesis_reference()
+    robots: dict[str, Any] = {}
+    lines = ["# Biped experiments: thesis Chapters 5 and 6", "",
+             "Written by `traj-gen report` (traj_gen/report.py)"
+             + (f": `{command}`" if command else "") + ".",
+             "Durations, air, contact and slip times use the analysis layer's definitions "
+             "(docs/analysis.md: contact = loaded or foot <= 1 cm; slip = loaded and foot "
+             "speed > 0.05 m/s). Thesis numbers: config/thesis_reference.yaml. The thesis "
+             "prints its variance rows in ms without saying whether they are variances or "
+             "standard deviations; both are given here.", ""]
+    for folder in folders:
+        index = load_results(folder)
+        robot_name = index["request"]["robot"]
+        robot = robots.setdefault(robot_name, load_robot(robot_name))
+        lines += experiment_section(folder, out_md, robot, plots, refs)
+    out_md.write_text("\n".join(lines).rstrip() + "\n")
+    return out_md

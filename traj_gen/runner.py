@@ -1,0 +1,351 @@
+"""Multi-seed experiments: load a preset, resolve prerequisites, run k seeds, keep every result.
+
+    from traj_gen.runner import load_experiment, run_experiment
+    exp = load_experiment("config/experiments/biped_steady_2ms.yaml")
+    index = run_experiment(exp, "results/biped_steady_2ms", workers=2)
+
+Thesis 3.2.6 / 6.3: k random seeds per experiment (5), each its own epsilon ladder; a failed
+seed is recorded, not replaced by another seed. The result with the lowest final objective
+is marked the optimum; success counts are reported. Every result is saved
+(``seed_<k>.npz``, failed seeds too when they produced a trajectory that failed verification)
+beside ``results.json``: the index of seeds (success, objective, wall time, stages).
+
+Prerequisites: accel/decel/turn need the apex of the steady-state gait at the same speed
+(``task.prerequisites(request) -> [PlanRequest]``). They are resolved once, before the seeds,
+by a resolver (PlanRequest -> Trajectory): ``default_resolver`` looks in the output folder's
+``prerequisites/``, then in sibling experiment folders (a results.json whose request matches,
+its optimum), then in an io Library folder, and finally solves the request with ``plan``. The
+apex is then written into ``extras["apex"]`` of the experiment's request, so each seed's
+request (and its saved metadata) is self-contained. ``extras["apex_from"]`` in the preset
+(a .npz or .mcap file) bypasses all of this.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from traj_gen.errors import InvalidRequest
+from traj_gen.request import PlanRequest
+
+Resolver = Callable[[PlanRequest], Any]
+# Request fields that decide *how* a solution is searched for, not *which* problem it solves.
+SEARCH_FIELDS = ("seeds", "max_seed_attempts", "time_limit", "backend")
+PRESET_KEYS = ("name", "thesis", "robot", "task", "params", "target_speed", "turn_angle", "N",
+               "T", "friction", "mu", "seeds", "final_eps", "backend", "time_limit",
+               "prerequisite", "description")
+
+
+@dataclass
+class Experiment:
+    """A preset: the base request (seeds are run one per ladder) plus bookkeeping."""
+
+    name: str
+    request: PlanRequest
+    thesis: dict[str, Any] = field(default_factory=dict)  # {section, reference}
+    prerequisite: dict[str, Any] = field(default_factory=dict)  # overrides of prereq requests
+    source: str = ""
+    description: str = ""
+
+
+def load_experiment(path: str | Path) -> Experiment:
+    """Read a preset YAML (config/experiments/*.yaml); InvalidRequest names a bad key."""
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidRequest("experiment", f"no such preset: {path}")
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise InvalidRequest("experiment", f"{path}: the top level must be a mapping")
+    unknown = sorted(set(data) - set(PRESET_KEYS))
+    if unknown:
+        raise InvalidRequest(unknown[0], f"unknown preset key in {path.name}; allowed: "
+                             f"{list(PRESET_KEYS)}")
+    extras = dict(data.get("params") or {})
+    if "T" in data:
+        extras["horizon"] = float(data["T"])
+    fields = {"robot": data.get("robot", "biped"), "task": data.get("task"),
+              "target_speed": data.get("target_speed"),
+              "turn_angle": float(data.get("turn_angle", 0.0)),
+              "friction": data.get("friction", "cone"), "mu": float(data.get("mu", 0.2)),
+              "nodes": int(data.get("N", 50)), "seeds": list(data.get("seeds", [0])),
+              "final_eps": float(data.get("final_eps", 1e-4)),
+              "backend": data.get("backend", "auto"),
+              "time_limit": float(data.get("time_limit", 0.0)), "extras": extras}
+    if fields["task"] is None:
+        raise InvalidRequest("task", f"{path.name} names no task")
+    fields["max_seed_attempts"] = 1
+    request = PlanRequest(**fields)
+    return Experiment(name=str(data.get("name", path.stem)), request=request,
+                      thesis=dict(data.get("thesis") or {}),
+                      prerequisite=dict(data.get("prerequisite") or {}),
+                      source=str(path), description=str(data.get("description", "")))
+
+
+def request_key(request: PlanRequest) -> str:
+    """Identity of the *problem* a request poses: the fields that shape the NLP plus the
+    task's validated parameters (defaults filled in), not the search fields (seeds...)."""
+    from traj_gen.io.library import trajectory_id
+    from traj_gen.tasks import get_task
+
+    params = get_task(request.task).params(request)
+    data = {k: v for k, v in request.to_dict().items()
+            if k not in (*SEARCH_FIELDS, "extras")}
+    data["task_params"] = asdict(params)
+    return trajectory_id(data)
+
+
+# ----- prerequisites ------------------------------------------------------------------------
+
+def find_solved(request: PlanRequest, folders: Sequence[str | Path]) -> Path | None:
+    """An already solved trajectory for ``request``: a prerequisites/ file or the optimum of
+    an experiment folder (``results.json``) whose request poses the same problem."""
+    key = request_key(request)
+    for folder in folders:
+        folder = Path(folder)
+        direct = folder / "prerequisites" / f"{request.task}_{key}.npz"
+        if direct.is_file():
+            return direct
+        for index_path in [*sorted(folder.glob("*/results.json")), folder / "results.json"]:
+            try:
+                index = json.loads(index_path.read_text())
+            except (OSError, ValueError):
+                continue
+            if index.get("request_key") == key and index.get("optimum_file"):
+                path = index_path.parent / index["optimum_file"]
+                if path.is_file():
+                    return path
+    return None
+
+
+def default_resolver(search: Sequence[str | Path] = (), library: str | Path | None = None,
+                     save_to: str | Path | None = None,
+                     log: Callable[[str], None] = print) -> Resolver:
+    """PlanRequest -> Trajectory: load it if solved before (module docstring), else plan it."""
+
+    def resolve(request: PlanRequest) -> Any:
+        from traj_gen.tasks.apex import load_trajectory
+
+        found = find_solved(request, list(search))
+        if found is not None:
+            log(f"prerequisite {request.task} v = {request.target_speed}: using {found}")
+            return load_trajectory(found)
+        if library is not None:
+            from traj_gen.io.library import Library, trajectory_id
+
+            hit = Library(library).find(trajectory_id(request.to_dict()))
+            if hit is not None:
+                log(f"prerequisite {request.task}: using library file {hit}")
+                return load_trajectory(hit)
+        from traj_gen.optimize.planner import plan
+
+        log(f"prerequisite {request.task} v = {request.target_speed} N = {request.nodes}: "
+            f"solving (seeds {request.seeds})")
+        t0 = time.monotonic()
+        traj = plan(request, progress=_stage_printer("prereq", t0, log))
+        if save_to is not None:
+            out = Path(save_to) / "prerequisites"
+            out.mkdir(parents=True, exist_ok=True)
+            traj.save(out / f"{request.task}_{request_key(request)}.npz")
+        return traj
+
+    return resolve
+
+
+def prerequisite_requests(exp: Experiment, request: PlanRequest) -> list[PlanRequest]:
+    from traj_gen.tasks import get_task
+
+    task = get_task(request.task)
+    make = getattr(task, "prerequisites", None)
+    reqs = list(make(request)) if make is not None else []
+    if exp.prerequisite:
+        reqs = [replace(r, **_prereq_overrides(exp.prerequisite)) for r in reqs]
+    return reqs
+
+
+def _prereq_overrides(over: dict[str, Any]) -> dict[str, Any]:
+    allowed = set(PlanRequest.__dataclass_fields__) - {"task", "robot"}
+    bad = sorted(set(over) - allowed)
+    if bad:
+        raise InvalidRequest(f"prerequisite.{bad[0]}", f"allowed: {sorted(allowed)}")
+    return dict(over)
+
+
+def attach_prerequisites(request: PlanRequest, trajs: Sequence[Any],
+                         sources: Sequence[str]) -> PlanRequest:
+    """The request with the apex of its (steady-state) prerequisite in extras["apex"]."""
+    from traj_gen.tasks.apex import apex_state
+
+    if not trajs:
+        return request
+    apex = apex_state(trajs[0], source=sources[0])
+    return replace(request, extras={**request.extras, "apex": apex.as_extras()})
+
+
+# ----- seeds --------------------------------------------------------------------------------
+
+def _stage_printer(label: str, t0: float, log: Callable[[str], None]) -> Callable:
+    from traj_gen.cli import format_stage
+
+    return lambda s: log(f"[{label}] {format_stage(s, time.monotonic() - t0)}")
+
+
+def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
+    """One seed's ladder (runs in a worker process). Returns its results.json record."""
+    from traj_gen.errors import SolveFailed
+    from traj_gen.optimize.planner import plan
+
+    request = PlanRequest.from_dict(request_data)
+    seed = request.seeds[0]
+    t0 = time.monotonic()
+    record: dict[str, Any] = {"seed": seed, "success": False, "file": None}
+    try:
+        traj = plan(request, progress=_stage_printer(f"seed {seed}", t0,
+                                                     lambda s: print(s, flush=True)))
+    except SolveFailed as exc:
+        record["wall_time_s"] = time.monotonic() - t0
+        record["message"] = str(exc)
+        attempts = getattr(exc, "attempts", []) or []
+        record["stages"] = [asdict(s) for a in attempts for s in a.stages]
+        record["failed_checks"] = [k for a in attempts for k in
+                                   (a.verification or {}).get("failed", [])]
+        return record
+    record.update(success=traj.success, wall_time_s=time.monotonic() - t0,
+                  objective=float(traj.stages[-1].objective), duration_s=traj.duration,
+                  stages=[asdict(s) for s in traj.stages],
+                  iterations=int(sum(s.iterations for s in traj.stages)),
+                  failed_checks=list(traj.verification.get("failed", [])))
+    traj.save(out_file)
+    record["file"] = Path(out_file).name
+    return record
+
+
+def record_from_file(path: Path, seed: int) -> dict[str, Any]:
+    """A results.json record rebuilt from a saved seed file (resume after an interruption);
+    the wall time is the planner's own ``elapsed_s`` stored in the file."""
+    from traj_gen.trajectory import Trajectory
+
+    traj = Trajectory.load(path)
+    return {"seed": seed, "success": traj.success, "file": path.name,
+            "wall_time_s": float((traj.request or {}).get("elapsed_s", float("nan"))),
+            "objective": float(traj.stages[-1].objective), "duration_s": traj.duration,
+            "stages": [asdict(s) for s in traj.stages],
+            "iterations": int(sum(s.iterations for s in traj.stages)),
+            "failed_checks": list(traj.verification.get("failed", [])), "resumed": True}
+
+
+def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int] | None = None,
+                   nodes: int | None = None, final_eps: float | None = None,
+                   workers: int | None = None, resolver: Resolver | None = None,
+                   resume: bool = False,
+                   log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run every seed of ``exp`` into ``out_dir``; return (and write) the results.json index."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    request = exp.request
+    changes: dict[str, Any] = {}
+    if seeds is not None:
+        changes["seeds"] = list(seeds)
+    if nodes is not None:
+        changes["nodes"] = int(nodes)
+    if final_eps is not None:
+        changes["final_eps"] = float(final_eps)
+    request = replace(request, **changes)
+
+    t_start = time.monotonic()
+    prereqs = prerequisite_requests(exp, request)
+    resolver = resolver or default_resolver(search=[out, out.parent], save_to=out, log=log)
+    pre_info, pre_trajs = [], []
+    for pre in prereqs:
+        t0 = time.monotonic()
+        traj = resolver(pre)
+        pre_trajs.append(traj)
+        pre_info.append({"task": pre.task, "request_key": request_key(pre),
+                         "seed_used": (traj.request or {}).get("seed_used"),
+                         "resolve_time_s": time.monotonic() - t0,
+                         "solve_time_s": (traj.request or {}).get("elapsed_s")})
+    request = attach_prerequisites(request, pre_trajs,
+                                   [f"{p['task']}:{p['request_key']}" for p in pre_info])
+    request.validate()
+
+    jobs = {s: replace(request, seeds=[s], max_seed_attempts=1).to_dict() for s in request.seeds}
+    n_workers = workers or min(2, os.cpu_count() or 1)
+    log(f"{exp.name}: {request.task} v = {request.target_speed} turn = {request.turn_angle} "
+        f"N = {request.nodes} final eps = {request.final_eps:g}, seeds {request.seeds}, "
+        f"{n_workers} worker(s)")
+    records = []
+    if resume:  # seeds already solved into out/ (same problem) are read back, not re-solved
+        for s in [s for s in jobs if (out / f"seed_{s}.npz").is_file()]:
+            rec = record_from_file(out / f"seed_{s}.npz", s)
+            if rec["success"] and _same_problem(out / f"seed_{s}.npz", request):
+                records.append(rec)
+                jobs.pop(s)
+                log(f"seed {s}: resumed from {out / f'seed_{s}.npz'}")
+    if n_workers <= 1 or len(jobs) <= 1:
+        for s, data in jobs.items():
+            records.append(solve_seed(data, str(out / f"seed_{s}.npz")))
+            _log_record(records[-1], log)
+    else:
+        ctx = multiprocessing.get_context("spawn")  # no forked solver state across workers
+        with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
+            futures = {pool.submit(solve_seed, data, str(out / f"seed_{s}.npz")): s
+                       for s, data in jobs.items()}
+            for fut in as_completed(futures):
+                records.append(fut.result())
+                _log_record(records[-1], log)
+    records.sort(key=lambda r: r["seed"])
+    index = build_index(exp, request, records, pre_info, time.monotonic() - t_start, n_workers)
+    (out / "results.json").write_text(json.dumps(index, indent=1, default=str))
+    log(f"{exp.name}: {index['success_count']}/{len(records)} seeds succeeded; optimum seed "
+        f"{index['optimum_seed']}; wall {index['wall_time_s']:.1f} s -> {out / 'results.json'}")
+    return index
+
+
+def _same_problem(path: Path, request: PlanRequest) -> bool:
+    from traj_gen.trajectory import Trajectory
+
+    saved = dict(Trajectory.load(path).request or {})
+    fields = {k: saved[k] for k in PlanRequest.__dataclass_fields__ if k in saved}
+    try:
+        return request_key(PlanRequest.from_dict(fields)) == request_key(request)
+    except InvalidRequest:
+        return False
+
+
+def _log_record(r: dict[str, Any], log: Callable[[str], None]) -> None:
+    if r["success"]:
+        log(f"seed {r['seed']}: success, objective {r['objective']:.6g}, duration "
+            f"{r['duration_s']:.4f} s, wall {r['wall_time_s']:.1f} s")
+    else:
+        log(f"seed {r['seed']}: FAILED after {r.get('wall_time_s', 0):.1f} s: "
+            f"{r.get('message', r.get('failed_checks'))}")
+
+
+def build_index(exp: Experiment, request: PlanRequest, records: list[dict[str, Any]],
+                prerequisites: list[dict[str, Any]], wall: float, workers: int
+                ) -> dict[str, Any]:
+    ok = [r for r in records if r["success"]]
+    best = min(ok, key=lambda r: r["objective"]) if ok else None
+    for r in records:
+        r["optimum"] = best is not None and r["seed"] == best["seed"]
+    req = request.to_dict()
+    apex = (req.get("extras") or {}).get("apex")
+    if apex:  # keep the index readable: the apex is in every seed file's metadata anyway
+        req["extras"] = {**req["extras"], "apex": {"source": apex.get("source", "")}}
+    return {"experiment": exp.name, "preset": exp.source, "thesis": exp.thesis,
+            "description": exp.description, "request": req,
+            "request_key": request_key(request), "prerequisites": prerequisites,
+            "seeds": records, "success_count": len(ok), "seed_count": len(records),
+            "optimum_seed": best["seed"] if best else None,
+            "optimum_file": best["file"] if best else None,
+            "wall_time_s": wall, "workers": workers,
+            "machine": {"cpus": os.cpu_count(),
+                        "omp_num_threads": os.environ.get("OMP_NUM_THREADS")}}
