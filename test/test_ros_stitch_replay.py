@@ -150,3 +150,32 @@ def test_replay_republishes_with_timing(graph, tmp_path):
     assert span == pytest.approx(expected, abs=0.15)
     executor.remove_node(player)
     player.destroy_node()
+
+
+def test_real_accel_steady_decel_is_stitched_published_and_recorded(graph, tmp_path, accel,
+                                                                     steady, decel):
+    """Solved biped segments (small N, shared session fixtures) through the stitcher node."""
+    _, client = graph
+    lib = Library(tmp_path / "lib")
+    ids = []
+    for k, segment in enumerate((accel, steady, decel)):
+        tid = f"{k + 16:016x}"
+        write_trajectory(lib.path_for(segment.task, tid), segment, STAMP, trajectory_id=tid)
+        ids.append(tid)
+    got: list = []
+    client.create_subscription(JointTrajectory, "/stitcher/joint_trajectory", got.append,
+                               LATCHED_QOS)
+    request = StitchTrajectories.Request()
+    request.segments = ids
+    response = call(client, request, timeout=60.0)
+    assert response.success, response.message
+    assert len(response.join_gaps) == 2 and max(response.join_gaps) < 1e-3
+    nodes = accel.n_nodes + steady.n_nodes + decel.n_nodes
+    assert wait_for(got) and len(got[-1].points) == 1 + 3 * nodes
+    recorded = read_trajectory(response.mcap_path)
+    assert recorded.task == "stitched" and recorded.n_nodes == nodes
+    assert response.duration == pytest.approx(accel.duration + steady.duration + decel.duration)
+    assert np.all(np.diff(recorded.t) > 0)
+    # It starts at rest and ends at rest, and it went forward.
+    assert np.abs(recorded.dq[0]).max() < 1e-6 and np.abs(recorded.dq[-1]).max() < 1e-6
+    assert recorded.q[-1, recorded.coordinates.index("x")] > 0.1

@@ -2,8 +2,8 @@
 deceleration, a 45 deg right turn and the stitched accel + steady + decel.
 
 One steady-state gait is solved per session and reused as the apex for the other tasks.
-N = 24 and final eps = 1e-2 keep each ladder at ~1-2.5 min on one shared core (measured:
-steady 80 s, accel 118 s, turn 134 s); every result must also pass the verifier.
+The solves are session fixtures (test/conftest.py, test/biped_cases.py), shared with the
+stitcher-node test.
 """
 
 from __future__ import annotations
@@ -17,58 +17,12 @@ import pytest
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+from biped_cases import SPEED, plan_task, request
+
 from traj_gen.errors import InvalidRequest
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import TASKS, get_task
-from traj_gen.tasks.apex import apex_state
 from traj_gen.tasks.contact_schedule import contact_windows, swing_nodes
-
-N = 24
-FINAL_EPS = 1e-2
-SPEED = 2.0
-SEEDS = [0, 1, 2]
-
-
-def _request(task: str, **kw) -> PlanRequest:
-    return PlanRequest(robot="biped", task=task, target_speed=SPEED, nodes=N, seeds=SEEDS,
-                       max_seed_attempts=len(SEEDS), final_eps=FINAL_EPS, backend="casadi",
-                       **kw)
-
-
-@pytest.fixture(scope="session")
-def biped():
-    from traj_gen.model import load_robot
-
-    return load_robot("biped")
-
-
-@pytest.fixture(scope="session")
-def steady(biped):
-    from traj_gen.optimize.planner import plan
-
-    return plan(_request("steady-state"), robot=biped)
-
-
-@pytest.fixture(scope="session")
-def apex_extras(steady):
-    return {"apex": apex_state(steady, source="test steady").as_extras()}
-
-
-def _plan(biped, task: str, extras: dict, **kw):
-    from traj_gen.optimize.planner import plan
-
-    return plan(_request(task, extras=extras, **kw), robot=biped)
-
-
-@pytest.fixture(scope="session")
-def accel(biped, apex_extras):
-    return _plan(biped, "acceleration", apex_extras)
-
-
-@pytest.fixture(scope="session")
-def decel(biped, apex_extras):
-    return _plan(biped, "deceleration", apex_extras)
-
 
 # ----- no solver ------------------------------------------------------------------------
 
@@ -147,9 +101,9 @@ def test_deceleration_starts_at_the_apex_and_ends_at_rest(decel, steady, biped):
 def test_right_turn_45_reaches_heading_and_velocity_direction(biped, apex_extras, steady):
     from traj_gen.tasks.turn import heading_errors
 
-    traj = _plan(biped, "turn", apex_extras, turn_angle=45.0)
+    traj = plan_task(biped, "turn", apex_extras, turn_angle=45.0)
     assert traj.success, traj.verification["failed"]
-    params = get_task("turn").params(_request("turn", extras=apex_extras, turn_angle=45.0))
+    params = get_task("turn").params(request("turn", extras=apex_extras, turn_angle=45.0))
     err = heading_errors(traj, params)
     assert err["system_deg"] < 1.0 and err["path_deg"] < 1.0
     ix, iy, ipsi = (traj.coordinates.index(c) for c in ("x", "y", "psi"))
