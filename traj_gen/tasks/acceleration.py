@@ -21,12 +21,12 @@ from traj_gen.tasks.apex import (
     BIPED_COORDINATES,
     ApexState,
     apex_from_extras,
+    apex_prerequisites,
     check_range,
     constrain_end,
     fix_start_state,
     speed_of,
     state_gap,
-    steady_state_prerequisite,
     task_extras,
 )
 
@@ -68,11 +68,7 @@ class Acceleration:
             horizon=extras.get("horizon", 1.0)).validate()
 
     def prerequisites(self, request: Any) -> list:
-        extras = dict(request.extras or {})
-        if extras.get("apex") is not None or extras.get("apex_from"):
-            return []
-        return [steady_state_prerequisite(request, speed_of(request, 2.0),
-                                          extras.get("horizon", 1.0))]
+        return apex_prerequisites(request)
 
     def horizon(self, params: AccelerationParams) -> float:
         return params.horizon

@@ -194,3 +194,12 @@ def state_gap(traj: Any, sample: int, q: Sequence[float] | None, dq: Sequence[fl
         if dq is not None and c not in skip_dq:
             gaps.append(abs(float(traj.dq[sample, i]) - float(dq[i])))
     return max(gaps)
+
+
+def apex_prerequisites(request: Any) -> list:
+    """The steady-state gait whose apex a task starts or ends at, unless the request has it."""
+    extras = dict(request.extras or {})
+    if extras.get("apex") is not None or extras.get("apex_from"):
+        return []
+    return [steady_state_prerequisite(request, speed_of(request, 2.0),
+                                      extras.get("horizon", 1.0))]

@@ -20,12 +20,12 @@ from traj_gen.tasks.apex import (
     BIPED_COORDINATES,
     ApexState,
     apex_from_extras,
+    apex_prerequisites,
     check_range,
     constrain_end,
     fix_start_state,
     speed_of,
     state_gap,
-    steady_state_prerequisite,
     task_extras,
 )
 
@@ -71,11 +71,7 @@ class Deceleration:
             x_max=extras.get("x_max")).validate()
 
     def prerequisites(self, request: Any) -> list:
-        extras = dict(request.extras or {})
-        if extras.get("apex") is not None or extras.get("apex_from"):
-            return []
-        return [steady_state_prerequisite(request, speed_of(request, 2.0),
-                                          extras.get("horizon", 1.0))]
+        return apex_prerequisites(request)
 
     def horizon(self, params: DecelerationParams) -> float:
         return params.horizon
