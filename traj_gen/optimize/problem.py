@@ -120,14 +120,8 @@ class Problem:
 
     def _add_bounds(self) -> None:
         m = self.m
-        for i, name in enumerate(self.robot.coordinates):
-            lo, hi = self.robot.bounds[name]
-            for n in m.N:
-                m.q0[n, i].setlb(lo)
-                m.q0[n, i].setub(hi)
-                for j in m.J:
-                    m.q[n, j, i].setlb(lo)
-                    m.q[n, j, i].setub(hi)
+        for name in self.robot.coordinates:
+            self.set_bounds(name, *self.robot.bounds[name])
         vb = self.spec.velocity_bound
         if vb is not None:
             for v in list(m.dq.values()) + list(m.dq0.values()):
@@ -231,6 +225,16 @@ class Problem:
             comp = pe.Constraint(expr=expr)
         self.m.task.add_component(name, comp)
         return comp
+
+    def set_bounds(self, name: str, lo: float, hi: float) -> None:
+        """Bound coordinate ``name`` at every sample (SI); a task may override x, y or psi."""
+        m, i = self.m, self.ci(name)
+        for n in m.N:
+            m.q0[n, i].setlb(lo)
+            m.q0[n, i].setub(hi)
+            for j in m.J:
+                m.q[n, j, i].setlb(lo)
+                m.q[n, j, i].setub(hi)
 
     def fix_start(self, name: str, value: float) -> None:
         """Set an initial condition by bounds (3.2.4: initial conditions were bounds)."""

@@ -158,17 +158,6 @@ def constrain_end(problem: Any, label: str, values: Mapping[str, float], *, rate
                            rule=lambda m, name: acc(name) == float(values[name]))
 
 
-def set_coordinate_bounds(problem: Any, name: str, lo: float, hi: float) -> None:
-    """Override one coordinate's bounds at every sample (a task may override x, y, psi)."""
-    m, i = problem.m, problem.ci(name)
-    for n in m.N:
-        m.q0[n, i].setlb(lo)
-        m.q0[n, i].setub(hi)
-        for j in m.J:
-            m.q[n, j, i].setlb(lo)
-            m.q[n, j, i].setub(hi)
-
-
 # ----- what the apex-based tasks share -------------------------------------------------------
 
 def steady_state_prerequisite(request: Any, speed: float, horizon: float = 1.0) -> Any:

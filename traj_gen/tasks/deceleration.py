@@ -77,10 +77,8 @@ class Deceleration:
         return params.horizon
 
     def apply(self, problem: Any, params: DecelerationParams) -> None:
-        from traj_gen.tasks.apex import set_coordinate_bounds
-
         if params.x_max is not None:
-            set_coordinate_bounds(problem, "x", problem.robot.bounds["x"][0], params.x_max)
+            problem.set_bounds("x", problem.robot.bounds["x"][0], params.x_max)
         apex = params.apex
         q0 = np.asarray(apex.q, dtype=float).copy()
         q0[problem.ci("x")] = 0.0

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from traj_gen.errors import InvalidRequest
-from traj_gen.tasks.apex import check_range, set_coordinate_bounds, speed_of, task_extras
+from traj_gen.tasks.apex import check_range, speed_of, task_extras
 from traj_gen.tasks.contact_schedule import (
     add_contact_schedule,
     add_swing_height,
@@ -71,7 +71,7 @@ class SteadyState:
     def apply(self, problem: Any, params: SteadyStateParams) -> None:
         g = problem.robot.gravity
         if params.x_max is not None:
-            set_coordinate_bounds(problem, "x", problem.robot.bounds["x"][0], params.x_max)
+            problem.set_bounds("x", problem.robot.bounds["x"][0], params.x_max)
 
         # Start at the apex at the origin, facing +x (3.2.4).
         problem.fix_start("x", 0.0)

@@ -40,7 +40,6 @@ from traj_gen.tasks.apex import (
     check_range,
     constrain_end,
     fix_start_state,
-    set_coordinate_bounds,
     speed_of,
     state_gap,
     task_extras,
@@ -116,7 +115,7 @@ class Turn:
         apex = params.apex
         psi0, psi_end = apex.value("psi"), params.final_psi()
         # Heading within 90 deg of both ends (module docstring, departure).
-        set_coordinate_bounds(problem, "psi", min(psi0, psi_end) - math.pi / 2,
+        problem.set_bounds("psi", min(psi0, psi_end) - math.pi / 2,
                               max(psi0, psi_end) + math.pi / 2)
         # (6.1) start: the apex state (bounds).
         fix_start_state(problem, apex.q, apex.dq)
