@@ -73,3 +73,17 @@ def test_headings_unwrap_and_ignore_rest():
     assert np.allclose(h[3:], a[3:])
     m = turn_metrics(np.arange(40.0), h)
     assert m.direction == 1 and m.turn_angle == pytest.approx(a[-1] - a[3])
+
+
+def test_requested_right_turn_is_psi_decreasing():
+    """turn_angle > 0 is a right turn (psi decreasing), as in PlanRequest and the thesis."""
+    from test_stitch import segment
+
+    from traj_gen.analysis.turning import trajectory_turn
+
+    traj = segment("turn", 20, 2.0, turn=np.deg2rad(-45.0))
+    traj.request = {"turn_angle": 45.0}
+    m = trajectory_turn(traj)
+    assert np.rad2deg(m.final) == pytest.approx(-45.0)
+    assert np.rad2deg(m.turn_angle) == pytest.approx(45.0)
+    assert m.overshoot == pytest.approx(0.0, abs=1e-9)

@@ -63,6 +63,10 @@ def build_request(args: argparse.Namespace) -> Any:
     preset = experiment_preset(args.task)
     fields = dict(preset.get("request") or {})
     fields["task"] = args.task
+    # Tasks without a preset file of their own still know their robot.
+    from traj_gen.tasks import get_task
+
+    fields.setdefault("robot", get_task(args.task).robot)
     extras = dict(preset.get("task") or {})
     for item in args.set:
         key, sep, value = item.partition("=")

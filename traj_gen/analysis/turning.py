@@ -115,7 +115,9 @@ def trajectory_turn(traj: Any, *, use_request: bool = True,
     """turn_metrics of a Trajectory's system (or path) heading.
 
     With ``use_request`` and a ``turn_angle`` (deg) in the request, the final value is the
-    start heading plus the commanded turn, as constrained by (6.2); otherwise the last sample.
+    start heading minus the commanded turn, as constrained by (6.2) (a positive turn_angle is a
+    right turn, psi decreasing, as in the thesis and traj_gen_msgs/PlanRequest); otherwise the
+    last sample.
     """
     system, path = trajectory_headings(traj)
     heading = system if which == "system" else path
@@ -125,5 +127,5 @@ def trajectory_turn(traj: Any, *, use_request: bool = True,
     turn = (traj.request or {}).get("turn_angle")
     if use_request and turn:
         first = heading[np.flatnonzero(np.isfinite(heading))[0]]
-        final = float(first + np.deg2rad(float(turn)))
+        final = float(first - np.deg2rad(float(turn)))
     return turn_metrics(traj.t, heading, final=final)
