@@ -43,5 +43,6 @@ float64 time_limit
 # Solver backend: "auto" (or empty), "casadi", "pounce" or "ipopt".
 string backend
 
-# Task-specific extra parameters as a YAML mapping, e.g. "{hop_distance: 0.3}". Empty = none.
+# Task-specific extra parameters as a YAML mapping (docs/formulation.md, docs/tasks.md),
+# e.g. "{flight_time: 0.15}" or "{apex_from: /path/steady.mcap}". Empty = none.
 string extra_yaml

@@ -109,7 +109,7 @@ def request_from_message(msg: Any) -> dict[str, Any]:
         except yaml.YAMLError as exc:
             raise InvalidRequest("extra_yaml", f"not valid YAML: {exc}") from None
         if not isinstance(loaded, dict):
-            raise InvalidRequest("extra_yaml", "must be a YAML mapping, e.g. '{hop_distance: 0.3}'")
+            raise InvalidRequest("extra_yaml", "must be a YAML mapping, e.g. '{flight_time: 0.15}'")
         extras = loaded
     return {
         "robot": text(msg.robot),
