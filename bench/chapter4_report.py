@@ -8,8 +8,6 @@ Everything in the page is computed here from the saved trajectories and run logs
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import re
 import statistics
 import subprocess
@@ -20,6 +18,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+sys.path.insert(0, str(ROOT / "bench"))
+from run import machine_info  # noqa: E402
 
 from traj_gen.analysis.contact import (  # noqa: E402
     DEFAULT_SLIP_SPEED,
@@ -107,17 +108,10 @@ def fmt(x: float, digits: int = 3) -> str:
 
 
 def machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    info = machine_info()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=ROOT).stdout.strip()
-    return (f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}, "
+    return (f"{info['nproc']} cores ({info['cpu_model']}), Python {info['python']}, "
             f"commit {commit}")
 
 
