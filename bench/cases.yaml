@@ -23,29 +23,34 @@ full:
   cases:
     - {name: monopod-hop-cone-mu0.2, group: monopod-hop-mu0.2, caps: monopod,
        request: {robot: monopod, task: monopod-hop, friction: cone, mu: 0.2, nodes: 50,
-                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4]}
+                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
     - {name: monopod-hop-pyramid-mu0.2, group: monopod-hop-mu0.2, caps: monopod,
        request: {robot: monopod, task: monopod-hop, friction: pyramid, mu: 0.2, nodes: 50,
-                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4]}
+                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
     - {name: monopod-hop-cone-mu1.0, group: monopod-hop-mu1.0, caps: monopod,
        request: {robot: monopod, task: monopod-hop, friction: cone, mu: 1.0, nodes: 50,
-                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4]}
+                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
     - {name: monopod-hop-pyramid-mu1.0, group: monopod-hop-mu1.0, caps: monopod,
        request: {robot: monopod, task: monopod-hop, friction: pyramid, mu: 1.0, nodes: 50,
-                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4]}
-    - {name: biped-steady-2ms, caps: biped,
+                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
+    # Biped cases: casadi only and two seeds. At N = 100 one seed takes 35-40 min with casadi,
+    # and pounce was 2.4x slower than casadi on the monopod, so every extra (backend, seed) is
+    # about another hour; the backend comparison is made on the monopod's seeds 0-1.
+    - {name: biped-steady-2ms, caps: biped, backends: [casadi],
        request: {robot: biped, task: steady-state, target_speed: 2.0, friction: cone, mu: 0.2,
                  nodes: 100, final_eps: 1.0e-4, extras: {horizon: 1.0, swing_height: 0.05}},
-       seeds: [0, 1, 2]}
+       seeds: [0, 1]}
     # Prerequisite (the 2 m/s gait's apex) resolved through traj_gen.runner: first from a
     # successful biped-steady-2ms run of this benchmark, else solved once in its own process
     # (not counted in the turn's times).
-    - {name: biped-turn-right45-2ms, caps: biped,
+    - {name: biped-turn-right45-2ms, caps: biped, backends: [casadi],
        request: {robot: biped, task: turn, target_speed: 2.0, turn_angle: 45.0, friction: cone,
                  mu: 0.2, nodes: 100, final_eps: 1.0e-4,
                  extras: {horizon: 1.0, final_velocity: rotated}},
-       seeds: [0, 1, 2]}
-  profile: slowest                  # cProfile one extra run of the slowest case (casadi, 1st seed)
+       seeds: [0, 1]}
+  # py-spy samples (native frames too) the first casadi seed of this case, the slowest one, in
+  # its own timed run; "slowest" instead adds an extra sampled run of whichever case was slowest
+  profile: biped-turn-right45-2ms
 
 quick:                              # checks the harness, not the package: tiny N, eps 1e-2
   backends: [casadi, pounce]
@@ -61,7 +66,7 @@ quick:                              # checks the harness, not the package: tiny 
     - {name: quick-monopod-hop-pyramid-mu0.2, group: quick-monopod-hop-mu0.2, caps: quick,
        backends: [casadi], request: {robot: monopod, task: monopod-hop, friction: pyramid,
                                      mu: 0.2, nodes: 12, final_eps: 1.0e-2}, seeds: [0]}
-  profile: {case: quick-monopod-hop-cone-mu0.2, final_eps: 1.0}
+  profile: quick-monopod-hop-cone-mu0.2
 
 # What we aim at (the issue's targets). report.py puts the measurement and the distance beside
 # each; nothing in the harness is tuned to them.

@@ -207,14 +207,15 @@ def summarize(runs: list[dict[str, Any]], meta: dict[str, Any]) -> dict[str, Any
     prereqs = {r["case"]: {k: r.get(k) for k in ("status", "prerequisites", "message",
                                                   "process_wall_s")}
                for r in runs if r.get("kind") == "prereq"}
-    profile = next((r for r in runs if r.get("kind") == "solve" and r.get("profile")), None)
+    profile = next((r for r in runs if r.get("kind") == "solve" and r.get("native_profile")),
+                   None)
     summary = {"cases": cases, "requests": requests, "ratios": ratios, "build": build_summary,
                "derive": derive, "prerequisites": prereqs}
     summary["targets"] = targets(summary, meta.get("targets") or {})
     if profile is not None:
         summary["profile"] = {k: profile.get(k) for k in (
             "case", "backend", "seed", "overrides", "status", "plan_s", "ladder_s", "iterations",
-            "profile_stats")}
+            "profile", "native_profile")}
         summary["profile"]["stages"] = _stage_table([profile])
         summary["profile"]["time_split"] = _time_split([profile])
     return summary
@@ -492,14 +493,16 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
 
     prof = summ.get("profile")
     L += ["## Profile", ""]
-    if prof and prof.get("profile_stats"):
+    if prof and prof.get("native_profile", {}).get("samples"):
         ov = prof.get("overrides") or {}
-        L += [f"cProfile of one extra run of `{prof['case']}` ({prof['backend']}, seed "
+        npf = prof["native_profile"]
+        which = ("one extra run" if prof.get("profile") else "one of the timed runs")
+        L += [f"py-spy (`record --native`, {npf['samples']} samples at 20 Hz, stacks in "
+              f"`{npf.get('file')}`) of {which} of `{prof['case']}` ({prof['backend']}, seed "
               f"{prof['seed']}{', overrides ' + json.dumps(ov) if ov else ''}): "
               f"{prof['status']}, plan() {_f(prof['plan_s'])} s, ladder {_f(prof['ladder_s'])} "
-              f"s, {prof['iterations']} iterations (under the profiler, so slower than the "
-              "timed runs). cProfile sees Python only: the time inside CasADi/Ipopt's C++ "
-              "shows as the nlpsol call, split below by the backend's own timers.", ""]
+              f"s, {prof['iterations']} iterations. py-spy samples from outside the process, so "
+              "it sees the native frames inside CasADi, Ipopt, MUMPS and BLAS.", ""]
         t = prof.get("time_split") or {}
         if t:
             L += [f"Backend split: {_f(t.get('ms_per_iter'))} ms/iteration wall, eval "
@@ -509,14 +512,18 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
                   + ("; eval per function (ms/iteration): " + ", ".join(
                       f"{k} {_f(v)}" for k, v in t["eval_breakdown_ms_per_iter"].items())
                      if t.get("eval_breakdown_ms_per_iter") else ""), ""]
-        L += ["Top 25 by cumulative time:", ""]
-        L += _table(["ncalls", "tottime s", "cumtime s", "function"],
-                    [[str(p["ncalls"]), _f(p["tottime_s"]), _f(p["cumtime_s"]),
-                      f"`{p['function']}`"] for p in prof["profile_stats"]["cumulative"]])
-        L += ["Top 15 by own time:", ""]
-        L += _table(["ncalls", "tottime s", "cumtime s", "function"],
-                    [[str(p["ncalls"]), _f(p["tottime_s"]), _f(p["cumtime_s"]),
-                      f"`{p['function']}`"] for p in prof["profile_stats"]["tottime"][:15]])
+        L += ["Where the samples' innermost frame is:", ""]
+        L += _table(["part", "share", "samples"],
+                    [[c["category"], f"{100 * c['share']:.1f} %", str(c["samples"])]
+                     for c in npf["categories"]])
+        L += ["Top 20 innermost frames (own time):", ""]
+        L += _table(["share", "function", "library / file"],
+                    [[f"{100 * p['share']:.1f} %", f"`{p['function']}`", f"`{p['where']}`"]
+                     for p in npf["self"]])
+        L += ["Top 20 Python frames by inclusive time (which of our calls holds it):", ""]
+        L += _table(["share", "function", "file"],
+                    [[f"{100 * p['share']:.1f} %", f"`{p['function']}`", f"`{p['where']}`"]
+                     for p in npf["inclusive_python"]])
     else:
         L += ["No profile in this run (`--profile CASE` or `--profile slowest`).", ""]
 

@@ -25,6 +25,7 @@ import math
 import os
 import platform
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -43,6 +44,7 @@ sys.path.insert(0, str(BENCH))
 sys.path.insert(0, str(ROOT))
 
 import report  # noqa: E402  (bench/report.py)
+import samples  # noqa: E402  (bench/samples.py)
 
 WORKER = BENCH / "worker.py"
 PACKAGES = ("casadi", "pyomo", "sympy", "numpy", "scipy", "pounce-solver", "pyomo-pounce",
@@ -175,25 +177,50 @@ def plan_jobs(cfg: dict[str, Any], args: argparse.Namespace, workdir: Path
             prereq.append({**common, "kind": "prereq", "key": f"prereq:{case['name']}",
                            "seeds": seeds})
         for backend in case_backends:
-            for seed in seeds:
+            for seed in (seeds if args.seeds else
+                         (case.get("backend_seeds") or {}).get(backend, seeds)):
                 key = f"solve:{case['name']}:{backend}:{seed}"
                 job = {**common, "kind": "solve", "key": key, "backend": backend,
                        "seed": int(seed), "save_dir": str(workdir / "traj"),
                        "file_stem": safe(key)}
                 (after if needs else first).append(job)
+    mark_sampled(cfg, args, first + after)
     phases = [setup + first, prereq, after]
     return [p for p in phases if p], {"backends": backends, "build": build_caps, **caps}
 
 
-def profile_job(cfg: dict[str, Any], args: argparse.Namespace, runs: list[dict[str, Any]],
-                workdir: Path) -> dict[str, Any] | None:
+def profile_choice(cfg: dict[str, Any], args: argparse.Namespace
+                   ) -> tuple[str | None, dict[str, Any]]:
+    """(case name, 'slowest' or None; request overrides) of the profile setting."""
     choice = args.profile if args.profile is not None else cfg.get("profile", "none")
     if choice in (None, "none"):
-        return None
-    overrides: dict[str, Any] = {}
+        return None, {}
     if isinstance(choice, dict):
-        overrides = {k: v for k, v in choice.items() if k != "case"}
-        choice = choice["case"]
+        return choice["case"], {k: v for k, v in choice.items() if k != "case"}
+    return str(choice), {}
+
+
+def mark_sampled(cfg: dict[str, Any], args: argparse.Namespace,
+                 jobs: list[dict[str, Any]]) -> None:
+    """A named profile case without overrides is sampled in its first casadi seed's own run.
+
+    py-spy samples from outside the process, so that run still counts; no extra run needed.
+    """
+    case, overrides = profile_choice(cfg, args)
+    if case in (None, "slowest") or overrides:
+        return
+    for job in jobs:
+        if job["case"] == case and job["backend"] == "casadi":
+            job["sampled"] = True
+            return
+
+
+def profile_job(cfg: dict[str, Any], args: argparse.Namespace, runs: list[dict[str, Any]],
+                workdir: Path) -> dict[str, Any] | None:
+    """The extra sampled run of --profile slowest, or of a case with request overrides."""
+    choice, overrides = profile_choice(cfg, args)
+    if choice is None or any(r.get("sampled") for r in runs):
+        return None
     if choice == "slowest":
         choice = report.slowest_case(runs)
         if choice is None:
@@ -202,7 +229,6 @@ def profile_job(cfg: dict[str, Any], args: argparse.Namespace, runs: list[dict[s
     if case is None:
         raise SystemExit(f"--profile: no case {choice!r} in the {cfg['mode']} set")
     caps = cfg["caps"][case["caps"]] if isinstance(case["caps"], str) else case["caps"]
-    caps = {**caps, "hard_s": 2 * float(caps["hard_s"])}  # cProfile slows the Python parts
     request = {**case["request"], **overrides}
     seed = int(case["seeds"][0])
     backend = "casadi"
@@ -254,8 +280,12 @@ class Runner:
         load0 = _loadavg()
         log(f"[{started}] {spec['key']}: start (hard timeout {hard:g} s)")
         t0 = time.monotonic()
+        cmd = [sys.executable, str(WORKER), str(spec_path), str(out_path)]
+        folded = logs / f"{name}.folded"
+        if spec.get("profile") or spec.get("sampled"):
+            cmd = [*sampler_command(folded), *cmd]
         with open(logs / f"{name}.log", "w") as fh:
-            proc = subprocess.Popen([sys.executable, str(WORKER), str(spec_path), str(out_path)],
+            proc = subprocess.Popen(cmd,
                                     stdout=fh, stderr=subprocess.STDOUT, env=env, cwd=ROOT,
                                     start_new_session=True)
             with self.lock:
@@ -284,8 +314,11 @@ class Runner:
                    "log_tail": tail(logs / f"{name}.log"),
                    "iterations": int(sum(s.get("iterations") or 0 for s in stages)),
                    "ladder_s": float(sum(s.get("wall_time") or 0.0 for s in stages))}
+        if folded.is_file():
+            rec["native_profile"] = samples.summarize(folded)
+            rec["native_profile"]["file"] = str(folded.relative_to(self.workdir.parent))
         keep = ("kind", "key", "case", "group", "backend", "seed", "robot", "task", "nodes",
-                "friction", "rep", "caps", "request", "profile", "overrides")
+                "friction", "rep", "caps", "request", "profile", "sampled", "overrides")
         rec.update({k: spec[k] for k in keep if k in spec})
         rec.update(process_wall_s=wall, returncode=proc.returncode, started_at=started,
                    commit=commit,
@@ -305,6 +338,20 @@ class Runner:
             procs = list(self.procs.values())
         for proc in procs:
             kill_group(proc)
+
+
+SAMPLE_RATE_HZ = 20  # py-spy pauses the process to unwind native stacks: keep it rare
+
+
+def sampler_command(folded: Path) -> list[str]:
+    """``py-spy record --native`` writing folded stacks to FOLDED, then the job's command."""
+    exe = shutil.which("py-spy", path=os.pathsep.join([str(Path(sys.executable).parent),
+                                                       os.environ.get("PATH", "")]))
+    if exe is None:
+        raise SystemExit("py-spy is not installed in this environment: run `make setup` "
+                         "(it is pinned in requirements.txt), or use --profile none")
+    return [exe, "record", "--native", "--rate", str(SAMPLE_RATE_HZ), "--format", "raw",
+            "--output", str(folded), "--"]
 
 
 def kill_group(proc: subprocess.Popen) -> None:

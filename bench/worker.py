@@ -12,7 +12,7 @@ Job kinds (SPEC["kind"]):
   solve    plan() for one seed and one backend through TimingBackend (below)
   prereq   resolve a task's prerequisites (the steady-state apex of a turn) via
            traj_gen.runner, so the turn's seeds only load a file
-A solve with SPEC["profile"] runs plan() under cProfile and adds the top entries.
+A profiled solve is sampled from outside by py-spy (bench/run.py, bench/samples.py).
 
 TimingBackend is a thin wrapper registered in this process in place of get_backend's
 result: it delegates every call to the real backend and only (a) caps each stage's wall
@@ -26,12 +26,9 @@ per-stage max_wall_time already does that, at milliseconds each (derivatives are
 
 from __future__ import annotations
 
-import cProfile
-import io
 import json
 import math
 import os
-import pstats
 import re
 import shutil
 import sys
@@ -205,26 +202,6 @@ def _request(spec: dict[str, Any], seeds: list[int], attempts: int) -> Any:
     data = {**spec["request"], "seeds": seeds, "max_seed_attempts": attempts,
             "time_limit": float(spec["caps"]["run_s"]), "backend": spec.get("backend", "casadi")}
     return PlanRequest.from_dict(data)
-
-
-def _profile_top(prof: cProfile.Profile, key: str, n: int = 25) -> list[dict[str, Any]]:
-    stats = pstats.Stats(prof, stream=io.StringIO())
-    stats.sort_stats(key)
-    rows = []
-    for func in stats.fcn_list[:n]:  # type: ignore[attr-defined]
-        cc, nc, tt, ct, _callers = stats.stats[func]  # type: ignore[attr-defined]
-        filename, line, name = func
-        where = f"{_short_path(filename)}:{line}({name})" if line else f"{filename}({name})"
-        rows.append({"ncalls": nc, "primitive_calls": cc, "tottime_s": tt, "cumtime_s": ct,
-                     "function": where})
-    return rows
-
-
-def _short_path(filename: str) -> str:
-    for marker in ("site-packages/", "/work/main/", "lib/python"):
-        if marker in filename:
-            return filename.split(marker, 1)[1]
-    return filename
 
 
 # ----------------------------------------------------------------------------------------
@@ -443,19 +420,14 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
         print(f"stage {s['index']} eps {s['eps']:.0e} {s['objective_name']:<10s} "
               f"{s['status']:<10s} iter {s['iterations']:5d} {s['wall_time']:.2f} s", flush=True)
 
-    prof = cProfile.Profile() if spec.get("profile") else None
     traj, failure, attempts = None, None, []
     t = time.perf_counter()
     try:
-        if prof is not None:
-            prof.enable()
         traj = planner_mod.plan(request, progress=progress, robot=robot)
     except SolveFailed as exc:
         failure = str(exc)
         attempts = list(getattr(exc, "attempts", []) or [])
     finally:
-        if prof is not None:
-            prof.disable()
         rec["plan_s"] = time.perf_counter() - t
     b = wrapper.get("b")
     rec["prepare_s"] = b.prepare_s if b else None
@@ -495,11 +467,6 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
         rec[k] = _sum([s.get(k) for s in stages])
     rec["other_s"] = rec["plan_s"] - sum(v or 0.0 for v in (
         rec["build_problem_s"], rec["prepare_s"], rec["problem_size_s"], rec["ladder_s"]))
-    if prof is not None:
-        rec["profile_stats"] = {"cumulative": _profile_top(prof, "cumulative"),
-                          "tottime": _profile_top(prof, "tottime"),
-                          "note": "cProfile sees Python only: time inside CasADi/Ipopt C code "
-                                  "shows as the nlpsol call; see the per-stage eval/solver split"}
     return rec
 
 

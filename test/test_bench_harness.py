@@ -1,7 +1,8 @@
 """The benchmark harness end to end: ``bench/run.py --quick`` into a temporary folder.
 
 Checks the harness, not the package's speed: the JSON has the quick cases, sizes and
-timings, at least one success, the stage split, the model-build timings and the profile,
+timings, at least one success, the stage split, the model-build timings and the py-spy
+profile (with native frames),
 and the markdown summary is written (labelled as a quick run). About a minute on 2 cores.
 """
 
@@ -49,7 +50,10 @@ def test_bench_quick_writes_json_and_markdown(tmp_path: Path) -> None:
     assert builds and all(b["casadi_ready_s"] and b["problem_size"]["variables"] > 0
                           for b in builds.values())
     assert result["summary"]["derive"]["monopod"]["fresh_load_s"] > 0
-    assert result["summary"]["profile"]["profile_stats"]["cumulative"]
+    native = result["summary"]["profile"]["native_profile"]
+    assert native["samples"] > 0 and native["self"]
+    parts = {c["category"] for c in native["categories"]}
+    assert any(p.startswith("MUMPS") for p in parts)  # native frames, not only Python
     assert result["summary"]["ratios"]["cone_vs_pyramid"]
     text = docs.read_text()
     assert "QUICK RUN" in text and "## Targets" in text and "## Profile" in text
