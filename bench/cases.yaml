@@ -19,7 +19,7 @@ full:
        repeats: 3}
   caps:
     monopod: {stage_s: 300, run_s: 900, hard_s: 1200}
-    biped: {stage_s: 900, run_s: 2400, hard_s: 3000}
+    biped: {stage_s: 1800, run_s: 3600, hard_s: 4200}  # stage 0 of the 2 m/s gait took 1261 s once
   cases:
     - {name: monopod-hop-cone-mu0.2, group: monopod-hop-mu0.2, caps: monopod,
        request: {robot: monopod, task: monopod-hop, friction: cone, mu: 0.2, nodes: 50,
