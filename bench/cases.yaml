@@ -3,8 +3,8 @@
 # Every (case, backend, seed) runs in its own fresh process. Caps (trap 9 of
 # monopod-prototype-findings.md: per-stage wall-time caps decide most "failures", so they are
 # stated in every result and in docs/benchmarks.md):
-#   stage_s  per-stage Ipopt wall cap (max_wall_time of each solve, applied by the harness's
-#            timing wrapper around the real backend); a stage that hits it fails the seed
+#   stage_s  per-stage Ipopt wall cap (LadderConfig.stage_time_limit: the max_wall_time of
+#            each solve); a stage that hits it fails the seed
 #   run_s    the request's time_limit: the planner's deadline for build + ladder + verification
 #   hard_s   the process is killed after this (covers imports, prerequisite loading, a hang)
 # backends: "all" = the embedded default (casadi) plus every other installed backend

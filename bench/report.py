@@ -346,8 +346,8 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
     caps = meta["caps"]
     L += ["## Caps", "",
           "Per-stage wall-time caps decide most \"failures\" (trap 9), so here they are. "
-          "`stage_s` is each Ipopt solve's `max_wall_time` (applied by the harness's timing "
-          "wrapper; a stage that hits it ends `time_limit` and fails the seed), `run_s` the "
+          "`stage_s` is each Ipopt solve's `max_wall_time` (the ladder's `stage_time_limit`; "
+          "a stage that hits it ends `time_limit` and fails the seed), `run_s` the "
           "request's `time_limit` (the planner's deadline for build + ladder + verification), "
           "`hard_s` when the process is killed. Iteration caps are the ladder's "
           "(config/solver.yaml: max_iter_first 3000, max_iter 1500).", ""]

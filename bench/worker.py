@@ -9,19 +9,16 @@ Job kinds (SPEC["kind"]):
   derive   SymPy derivation of a robot into an empty TRAJ_GEN_CACHE, then a cached load
   build    load_robot (cached), build_problem, problem_size, ModelIndex, CasADi prepare
            (conversion + nlpsol construction), NL writing (what pounce/ipopt pay per solve)
-  solve    plan() for one seed and one backend through TimingBackend (below)
+  solve    plan() for one seed and one backend through RecordingBackend (below)
   prereq   resolve a task's prerequisites (the steady-state apex of a turn) via
            traj_gen.runner, so the turn's seeds only load a file
 A profiled solve is sampled from outside by py-spy (bench/run.py, bench/samples.py).
 
-TimingBackend is a thin wrapper registered in this process in place of get_backend's
-result: it delegates every call to the real backend and only (a) caps each stage's wall
-time (SolveOptions.max_wall_time = min(remaining deadline, stage cap)), (b) asks the NL-file
-backends for Ipopt's ``print_timing_statistics`` and reads their log (the embedded Ipopt
-writes it to its ``output_file``), and (c) records each solve's eval / linear algebra /
-solver / wall split, which the ladder does not carry into StageStats. The output_file makes
-CasADi build one more nlpsol object per stage; with a time_limit set (always, here) the
-per-stage max_wall_time already does that, at milliseconds each (derivatives are reused).
+Timing comes from the package itself: the ladder's per-stage cap and timing statistics
+(LadderConfig.stage_time_limit / timing_statistics) fill StageStats' eval / solver / linear
+algebra split, and plan() returns the build phases in traj.request["timings"]. The only
+extra is RecordingBackend, handed to plan(backend=...): it delegates to the real backend and
+keeps each solve's result (the warm/cold fallback solves and the per-function eval split).
 """
 
 from __future__ import annotations
@@ -29,7 +26,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import shutil
 import sys
 import tempfile
@@ -44,116 +40,31 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 _T0 = time.perf_counter()
 
-# ----------------------------------------------------------------------------------------
-# NL-file solver logs: "Total seconds in POUNCE = x" and the timing-statistics block.
+class RecordingBackend:
+    """Delegates to a real backend and records each solve (passed to plan(backend=...))."""
 
-_TOTAL_RE = re.compile(r"Total seconds in (?:IPOPT|POUNCE)[^=]*=\s*([0-9.eE+-]+)")
-_TIMING_RE = re.compile(r"^\s*([A-Za-z][A-Za-z ]*?)\.{2,}:\s*([0-9.eE+-]+)s?"
-                        r"(?:\s*\(sys:\s*[0-9.eE+-]+\s*wall:\s*([0-9.eE+-]+)\))?", re.M)
-
-
-def parse_solver_timing(text: str) -> dict[str, Any]:
-    """Solver-side times from an Ipopt/POUNCE log (print_level >= 3, timing statistics on).
-
-    ``total_s`` sums every "Total seconds in ..." line (POUNCE re-solves print one per
-    attempt); ``timing`` holds the last value of each timing-statistics entry (wall time
-    when Ipopt prints it); ``eval_s`` and ``linear_algebra_s`` are read from those."""
-    totals = [float(x) for x in _TOTAL_RE.findall(text)]
-    timing: dict[str, float] = {}
-    block = text[text.find("Timing Statistics"):] if "Timing Statistics" in text else ""
-    for name, value, wall in _TIMING_RE.findall(block):
-        timing[name.strip()] = float(wall or value)
-    eval_s = timing.get("TotalFunctionEvaluations", timing.get("Function Evaluations"))
-    # Ipopt: every KKT solve (factorization, back solves, inertia corrections) is inside
-    # PDSystemSolverTotal; POUNCE reports the LinearSystem* parts only.
-    la: float | None = timing.get("PDSystemSolverTotal")
-    if la is None:
-        parts = [timing[k] for k in ("LinearSystemSymbolicFactorization",
-                                     "LinearSystemFactorization", "LinearSystemBackSolve")
-                 if k in timing]
-        la = sum(parts) if parts else None
-    return {"total_s": sum(totals) if totals else None, "attempts": len(totals),
-            "eval_s": eval_s, "linear_algebra_s": la, "timing": timing}
-
-
-_LOG_CAPTURE: list[str] = []
-
-
-def _install_log_capture() -> None:
-    """Keep the log text solverfactory_backend reads (it deletes the file afterwards)."""
-    from traj_gen.optimize.backends import solverfactory_backend as sfb
-
-    original = sfb.parse_log
-    if getattr(original, "_bench_capture", False):
-        return
-
-    def capturing(text: str) -> Any:
-        _LOG_CAPTURE.append(text)
-        return original(text)
-
-    capturing._bench_capture = True  # type: ignore[attr-defined]
-    sfb.parse_log = capturing
-
-
-class TimingBackend:
-    """Delegates to a real backend; caps each stage and records its time split."""
-
-    def __init__(self, inner: Any, stage_cap_s: float | None) -> None:
+    def __init__(self, inner: Any) -> None:
         self.inner = inner
         self.name = inner.name
-        self.stage_cap_s = stage_cap_s
         self.calls: list[dict[str, Any]] = []
-        self.prepare_s: float | None = None
-        self.prepare_detail: dict[str, Any] = {}
 
-    def prepare(self, model: Any) -> None:
-        t = time.perf_counter()
-        self.inner.prepare(model)
-        self.prepare_s = time.perf_counter() - t
-        for attr in ("conversion_time", "construction_time"):
-            if hasattr(self.inner, attr):
-                self.prepare_detail[attr.replace("_time", "_s")] = float(getattr(self.inner, attr))
+    def prepare(self, model: Any, index: Any = None) -> None:
+        self.inner.prepare(model, index)
+
+    @property
+    def prepare_detail(self) -> dict[str, float]:
+        return {f"{a.replace('_time', '')}_s": float(getattr(self.inner, a))
+                for a in ("conversion_time", "construction_time") if hasattr(self.inner, a)}
 
     def solve(self, model: Any, options: Any, warm: Any = None) -> Any:
-        cap = options.max_wall_time
-        if self.stage_cap_s:
-            cap = self.stage_cap_s if cap is None else min(cap, self.stage_cap_s)
-        extra = dict(options.extra)
-        nl_file = self.name != "casadi"
-        extra.setdefault("print_timing_statistics", "yes")
-        out_file = None
-        if not nl_file:  # embedded Ipopt: its own output file carries the timing statistics
-            fd, out_file = tempfile.mkstemp(prefix="bench_ipopt_", suffix=".txt")
-            os.close(fd)
-            extra.update(output_file=out_file, file_print_level=3)
-        opts = replace(options, max_wall_time=cap, extra=extra)
-        _LOG_CAPTURE.clear()
-        try:
-            res = self.inner.solve(model, opts, warm)
-            ipopt_log = Path(out_file).read_text(errors="replace") if out_file else ""
-        finally:
-            if out_file:
-                Path(out_file).unlink(missing_ok=True)
-        call: dict[str, Any] = {
+        res = self.inner.solve(model, options, warm)
+        self.calls.append({
             "status": res.status, "raw_status": res.raw_status, "iterations": res.iterations,
-            "wall_s": float(res.wall_time), "max_wall_time": cap,
-            "warm_multipliers": bool(options.warm_start_multipliers)}
-        if nl_file:
-            log = parse_solver_timing(_LOG_CAPTURE[-1]) if _LOG_CAPTURE else {}
-            call["solver_s"] = log.get("total_s")
-            call["eval_s"] = log.get("eval_s") if log.get("eval_s") is not None \
-                else res.eval_time
-            call["linear_algebra_s"] = log.get("linear_algebra_s")
-            call["solver_attempts"] = log.get("attempts")
-            call["timing"] = log.get("timing", {})
-        else:
-            log = parse_solver_timing(ipopt_log)
-            call["solver_s"] = res.solver_time
-            call["eval_s"] = res.eval_time
-            call["linear_algebra_s"] = log.get("linear_algebra_s")
-            call["timing"] = log.get("timing", {})
-            call["eval_breakdown"] = dict(res.eval_breakdown)
-        self.calls.append(call)
+            "wall_s": float(res.wall_time), "max_wall_time": options.max_wall_time,
+            "warm_multipliers": bool(options.warm_start_multipliers),
+            "solver_s": res.solver_time, "eval_s": res.eval_time,
+            "linear_algebra_s": res.linear_algebra_time, "timing": dict(res.timing),
+            "eval_breakdown": dict(res.eval_breakdown)})
         return res
 
 
@@ -179,10 +90,10 @@ def _stage_record(stage: Any, calls: list[dict[str, Any]]) -> dict[str, Any]:
     rec = {k: (bool(v) if k == "success" else v) for k, v in rec.items()}
     for k in ("objective", "constraint_violation", "eps", "wall_time"):
         rec[k] = _finite(rec[k])
-    rec["calls"] = calls
-    rec["eval_s"] = _sum([c.get("eval_s") for c in calls])
-    rec["solver_s"] = _sum([c.get("solver_s") for c in calls])
-    rec["linear_algebra_s"] = _sum([c.get("linear_algebra_s") for c in calls])
+    rec["calls"] = calls  # the stage's solves (2 when the cold fallback ran)
+    rec["eval_s"] = rec.pop("eval_time")
+    rec["solver_s"] = rec.pop("solver_time")
+    rec["linear_algebra_s"] = rec.pop("linear_algebra_time")
     return rec
 
 
@@ -254,16 +165,16 @@ def job_build(spec: dict[str, Any]) -> dict[str, Any]:
     problem, _task, _params = build_problem(request, robot)
     rec["build_problem_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    size = dict(problem_size(problem.m))
+    index = ModelIndex.build(problem.m)  # as plan() does: one index for the tally and backend
+    rec["model_index_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    size = dict(problem_size(problem.m, index))
     rec["problem_size_s"] = time.perf_counter() - t
     size["complementarities"] = len(problem.complementarity_constraints())
     rec["problem_size"] = size
-    t = time.perf_counter()
-    ModelIndex.build(problem.m)
-    rec["model_index_s"] = time.perf_counter() - t
     backend = get_backend("casadi")
     t = time.perf_counter()
-    backend.prepare(problem.m)
+    backend.prepare(problem.m, index)
     rec["casadi_prepare_s"] = time.perf_counter() - t
     rec["casadi_conversion_s"] = float(getattr(backend, "conversion_time", math.nan))
     rec["casadi_construction_s"] = float(getattr(backend, "construction_time", math.nan))
@@ -274,7 +185,7 @@ def job_build(spec: dict[str, Any]) -> dict[str, Any]:
         rec["nl_write_s"] = time.perf_counter() - t
         rec["nl_bytes"] = path.stat().st_size
     rec["pyomo_total_s"] = rec["load_robot_s"] + rec["build_problem_s"]
-    rec["casadi_ready_s"] = rec["pyomo_total_s"] + rec["casadi_prepare_s"]
+    rec["casadi_ready_s"] = rec["pyomo_total_s"] + rec["model_index_s"] + rec["casadi_prepare_s"]
     rec["nl_ready_s"] = rec["pyomo_total_s"] + rec["model_index_s"] + rec["nl_write_s"]
     rec.update(status="ok", success=True)
     return rec
@@ -351,11 +262,10 @@ def _attach_prerequisites(spec: dict[str, Any], request: Any) -> tuple[Any, dict
 
 def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
     t = time.perf_counter()
-    import traj_gen.optimize.backends as backends_mod
-    import traj_gen.optimize.planner as planner_mod
-    import traj_gen.optimize.problem_size as size_mod
     from traj_gen.errors import SolveFailed
     from traj_gen.model import load_robot
+    from traj_gen.optimize.backends import get_backend
+    from traj_gen.optimize.planner import PlannerSettings, plan
     from traj_gen.runner import request_key
     rec: dict[str, Any] = {"import_s": time.perf_counter() - t}
 
@@ -377,41 +287,16 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
     robot = load_robot(request.robot)
     rec["load_robot_s"] = time.perf_counter() - t
 
-    # Register the timing wrapper and the timers (this process only).
-    original_get = backends_mod.get_backend
-    wrapper: dict[str, TimingBackend] = {}
-
-    def get_backend(name: str = "auto") -> Any:
-        wrapper["b"] = TimingBackend(original_get(name), spec["caps"].get("stage_s"))
-        return wrapper["b"]
-
-    original_build = planner_mod.build_problem
-    original_size = size_mod.problem_size
-    timers: dict[str, Any] = {}
-
-    def build_problem(*a: Any, **k: Any) -> Any:
-        t0 = time.perf_counter()
-        out = original_build(*a, **k)
-        timers["build_problem_s"] = time.perf_counter() - t0
-        return out
-
-    def problem_size(*a: Any, **k: Any) -> Any:
-        t0 = time.perf_counter()
-        out = original_size(*a, **k)
-        timers["problem_size_s"] = time.perf_counter() - t0
-        timers["problem_size"] = dict(out)
-        return out
-
-    backends_mod.get_backend = get_backend
-    planner_mod.build_problem = build_problem
-    size_mod.problem_size = problem_size
-    _install_log_capture()
+    base = PlannerSettings.load()
+    settings = replace(base, ladder=replace(base.ladder, timing_statistics=True,
+                                            stage_time_limit=spec["caps"].get("stage_s")))
+    backend = RecordingBackend(get_backend(request.backend))
 
     stages: list[dict[str, Any]] = []
     used = [0]
 
     def progress(stage: Any) -> None:
-        calls = wrapper["b"].calls[used[0]:] if "b" in wrapper else []
+        calls = backend.calls[used[0]:]
         used[0] += len(calls)
         stages.append(_stage_record(stage, calls))
         with open(partial, "a") as fh:
@@ -420,21 +305,25 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
         print(f"stage {s['index']} eps {s['eps']:.0e} {s['objective_name']:<10s} "
               f"{s['status']:<10s} iter {s['iterations']:5d} {s['wall_time']:.2f} s", flush=True)
 
-    traj, failure, attempts = None, None, []
+    traj, failure, attempts, size, timings = None, None, [], {}, {}
     t = time.perf_counter()
     try:
-        traj = planner_mod.plan(request, progress=progress, robot=robot)
+        traj = plan(request, progress=progress, robot=robot, settings=settings,
+                    backend=backend)
+        timings = dict(traj.request.get("timings") or {})
     except SolveFailed as exc:
         failure = str(exc)
-        attempts = list(getattr(exc, "attempts", []) or [])
+        attempts = list(exc.attempts)
+        timings = dict(exc.timings)
+        size = dict(exc.problem_size)
     finally:
         rec["plan_s"] = time.perf_counter() - t
-    b = wrapper.get("b")
-    rec["prepare_s"] = b.prepare_s if b else None
-    rec["prepare_detail"] = b.prepare_detail if b else {}
-    rec["build_problem_s"] = timers.get("build_problem_s")
-    rec["problem_size_s"] = timers.get("problem_size_s")
-    size = dict(timers.get("problem_size") or {})
+    rec["timings"] = timings
+    rec["prepare_s"] = timings.get("prepare_s")
+    rec["prepare_detail"] = backend.prepare_detail
+    rec["build_problem_s"] = timings.get("build_problem_s")
+    rec["problem_size_s"] = (timings.get("problem_size_s") or 0.0) + (
+        timings.get("model_index_s") or 0.0)
     if traj is not None:
         size = dict(traj.problem_size)
         rec["verification"] = _verification(traj.verification)

@@ -19,10 +19,8 @@ from traj_gen.optimize.backends import (
 )
 from traj_gen.optimize.backends.base import map_ipopt_status, violations
 from traj_gen.optimize.backends.pyomo_converter import convert
-from traj_gen.optimize.backends.solverfactory_backend import (
-    ipopt_executable_available,
-    parse_log,
-)
+from traj_gen.optimize.backends.solver_log import parse_solver_log
+from traj_gen.optimize.backends.solverfactory_backend import ipopt_executable_available
 from traj_gen.optimize.problem_size import problem_size
 
 # ---------------------------------------------------------------------------------------
@@ -270,10 +268,29 @@ def test_casadi_and_ipopt_executable_agree() -> None:
     _agree(small_nlp, "ipopt")
 
 
-def test_parse_log() -> None:
-    text = "Number of Iterations....: 17\n...\nEXIT: Solved To Acceptable Level.\n"
-    assert parse_log(text)[:2] == (17, "Solved_To_Acceptable_Level")
-    assert parse_log("EXIT: Maximum Number of Iterations Exceeded.")[1] \
+@pytest.mark.parametrize("name", ["casadi", "pounce"])
+def test_timing_statistics_split_the_solver_time(name: str) -> None:
+    m = small_nlp()
+    backend = get_backend(name)
+    backend.prepare(m)
+    plain = backend.solve(m, SolveOptions(tol=1e-9))
+    assert plain.linear_algebra_time is None and not plain.timing
+    timed = backend.solve(small_nlp(), SolveOptions(tol=1e-9, timing_statistics=True))
+    assert timed.status == "solved" and timed.iterations == plain.iterations
+    assert timed.linear_algebra_time is not None and timed.solver_time is not None
+    assert 0.0 < timed.linear_algebra_time <= timed.solver_time + 1e-3
+    assert timed.eval_time is not None and timed.eval_time <= timed.solver_time + 1e-3
+
+
+def test_parse_solver_log() -> None:
+    text = ("Number of Iterations....: 17\n...\nEXIT: Solved To Acceptable Level.\n"
+            "Timing Statistics:\n\nOverallAlgorithm....................:      2.500 "
+            "(sys:      0.010 wall:      2.600)\n PDSystemSolverTotal.................:      "
+            "1.900 (sys:      0.000 wall:      2.000)\n")
+    log = parse_solver_log(text)
+    assert (log.iterations, log.raw_status) == (17, "Solved_To_Acceptable_Level")
+    assert log.linear_algebra_time == 2.0 and log.timing["OverallAlgorithm"] == 2.6
+    assert parse_solver_log("EXIT: Maximum Number of Iterations Exceeded.").raw_status \
         == "Maximum_Iterations_Exceeded"
 
 

@@ -46,6 +46,7 @@ def test_bench_quick_writes_json_and_markdown(tmp_path: Path) -> None:
     assert ok["final_objective"] is not None and ok["verification"]["passed"]
     assert ok["stages"][-1]["eps"] == quick["cases"][0]["request"]["final_eps"]
     assert all(st["eval_s"] is not None and st["solver_s"] is not None for st in ok["stages"])
+    assert all(0.0 < st["linear_algebra_s"] <= st["solver_s"] for st in ok["stages"])
     builds = result["summary"]["build"]
     assert builds and all(b["casadi_ready_s"] and b["problem_size"]["variables"] > 0
                           for b in builds.values())

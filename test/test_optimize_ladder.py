@@ -98,3 +98,32 @@ def test_stage_success_rule():
     assert stage_ok("max_iter", 1e-8, final=False, cfg=cfg)
     assert not stage_ok("max_iter", 1e-8, final=True, cfg=cfg)
     assert not stage_ok("infeasible", 0.0, final=False, cfg=cfg)
+
+
+def test_stage_time_limit_fails_the_seed_and_timings_are_reported(robot):
+    from dataclasses import replace
+
+    from traj_gen.errors import SolveFailed
+    from traj_gen.optimize.planner import PlannerSettings
+
+    base = PlannerSettings.load()
+    tight = replace(base, ladder=replace(base.ladder, stage_time_limit=1e-3,
+                                         timing_statistics=True))
+    with pytest.raises(SolveFailed) as info:
+        plan(replace(_request("cone"), seeds=[0], max_seed_attempts=1), settings=tight,
+             robot=robot)
+    [attempt] = info.value.attempts
+    assert [s.status for s in attempt.stages] == ["time_limit"]
+    assert "stage 0" in str(info.value)
+    assert info.value.problem_size["variables"] > 0
+    timings = info.value.timings
+    assert {"build_problem_s", "prepare_s", "problem_size_s", "ladder_s"} <= set(timings)
+    assert all(v >= 0.0 for v in timings.values())
+
+
+def test_stages_carry_the_time_split(solved):
+    _friction, traj, _seen = solved
+    for s in traj.stages:
+        assert s.solves >= 1 and s.eval_time is not None and s.solver_time is not None
+        assert 0.0 <= s.eval_time <= s.solver_time + 1e-3 <= s.wall_time + 1e-2
+    assert traj.request["timings"]["ladder_s"] >= sum(s.wall_time for s in traj.stages) - 1e-6

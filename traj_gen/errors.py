@@ -16,9 +16,13 @@ class InvalidRequest(TrajGenError, ValueError):
 class SolveFailed(TrajGenError):
     """No seed reached the final epsilon with a solution that passes verification."""
 
-    def __init__(self, message: str, attempts: list | None = None) -> None:
+    def __init__(self, message: str, attempts: list | None = None,
+                 timings: dict[str, float] | None = None,
+                 problem_size: dict[str, int] | None = None) -> None:
         super().__init__(message)
         self.attempts = attempts or []
+        self.timings = timings or {}  # plan()'s phases, s (as traj.request["timings"])
+        self.problem_size = problem_size or {}  # as Trajectory.problem_size
 
 
 class Cancelled(TrajGenError):

@@ -39,6 +39,12 @@ class StageStats:
     objective: float
     constraint_violation: float
     backend: str = ""
+    solves: int = 1  # 2 when the warm-multiplier solve failed and the cold fallback ran
+    # Summed over the stage's solves; None when the backend cannot tell (eval_time), when
+    # timing statistics were off (linear_algebra_time). s.
+    eval_time: float | None = None
+    solver_time: float | None = None
+    linear_algebra_time: float | None = None
 
 
 @dataclass

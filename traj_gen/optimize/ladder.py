@@ -63,6 +63,11 @@ class LadderConfig:
         "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4})
     ipopt_extra: dict[str, Any] = field(default_factory=dict)
     print_level: int = 0
+    # Wall-time cap of each stage's solve, s (None: only the request's time_limit applies).
+    # A stage that hits it ends "time_limit" and fails the seed.
+    stage_time_limit: float | None = None
+    # Ask the solver for its timing statistics (StageStats.linear_algebra_time).
+    timing_statistics: bool = False
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> LadderConfig:
@@ -152,11 +157,13 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             and warm.has_multipliers
         snap = _snapshot(problem.m)
         attempts = [use_mult, False] if use_mult else [False]
+        results: list[Any] = []
         for attempt, mult in enumerate(attempts):
             if attempt:
                 _restore(snap)
                 fallbacks += 1
             remaining = None if deadline is None else deadline - time.monotonic()
+            cap_s = _min_or_none(remaining, cfg.stage_time_limit)
             if remaining is not None and remaining <= 0:
                 stats.append(StageStats(st.index, st.eps, st.objective, "time_limit", False, 0,
                                         0.0, math.nan, math.nan, name))
@@ -166,19 +173,25 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 extra.update(cfg.warm_extra)
             opts = SolveOptions(
                 tol=cfg.tol, max_iter=cfg.max_iter_first if st.index == 0 else cfg.max_iter,
-                max_wall_time=remaining, mu_strategy=cfg.mu_strategy,
+                max_wall_time=cap_s, mu_strategy=cfg.mu_strategy,
                 print_level=cfg.print_level, extra=extra, warm_start_multipliers=mult,
-                iteration_callback=callback if should_stop is not None else None)
+                iteration_callback=callback if should_stop is not None else None,
+                timing_statistics=cfg.timing_statistics)
             res = backend.solve(problem.m, opts, warm if mult else None)
+            results.append(res)
             if stop():
                 raise Cancelled(f"stopped during stage {st.index} (eps = {st.eps:g})")
             cv = float(max(res.constraint_violation, res.bound_violation))
             ok = stage_ok(res.status, cv, final, cfg) and np.isfinite(cv)
             s = StageStats(
                 index=st.index, eps=st.eps, objective_name=st.objective, status=res.status,
-                success=ok, iterations=int(res.iterations or 0), wall_time=float(res.wall_time),
+                success=ok, iterations=sum(int(r.iterations or 0) for r in results),
+                wall_time=sum(float(r.wall_time) for r in results),
                 objective=objective_value(problem, st.objective), constraint_violation=cv,
-                backend=res.backend or name)
+                backend=res.backend or name, solves=len(results),
+                eval_time=_sum_or_none(r.eval_time for r in results),
+                solver_time=_sum_or_none(r.solver_time for r in results),
+                linear_algebra_time=_sum_or_none(r.linear_algebra_time for r in results))
             if ok or attempt == len(attempts) - 1:
                 break
         stats.append(s)
@@ -191,6 +204,16 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         warm = res.warm
         t_max = problem.duration()
     return LadderResult(stats, True, "", fallbacks)
+
+
+def _min_or_none(*values: float | None) -> float | None:
+    known = [v for v in values if v is not None]
+    return min(known) if known else None
+
+
+def _sum_or_none(values: Any) -> float | None:
+    known = [float(v) for v in values if v is not None]
+    return sum(known) if known else None
 
 
 def with_final_eps(cfg: LadderConfig, final_eps: float) -> LadderConfig:

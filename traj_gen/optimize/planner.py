@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from traj_gen.errors import Cancelled, SolveFailed
+from traj_gen.optimize.backends.base import Backend
 from traj_gen.optimize.extract import extract_trajectory, node_extras, stage_history
 from traj_gen.optimize.ladder import LadderConfig, run_ladder
 from traj_gen.optimize.problem import Problem, ProblemSpec
@@ -70,9 +71,15 @@ def build_problem(request: PlanRequest, robot: Any | None = None) -> tuple[Probl
 
 def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = None,
          should_stop: Callable[[], bool] | None = None, *,
-         settings: PlannerSettings | None = None, robot: Any | None = None) -> Trajectory:
-    """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled."""
-    from traj_gen.optimize.backends import get_backend
+         settings: PlannerSettings | None = None, robot: Any | None = None,
+         backend: Backend | None = None) -> Trajectory:
+    """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled.
+
+    ``robot`` skips loading the model again; ``backend`` replaces the one
+    ``request.backend`` names (e.g. an instrumented wrapper). Where the time went before
+    and around the ladder is in ``traj.request["timings"]`` (or ``SolveFailed.timings``).
+    """
+    from traj_gen.optimize.backends import ModelIndex, get_backend
     from traj_gen.optimize.problem_size import problem_size
 
     request.validate()
@@ -81,12 +88,19 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     t_start = time.monotonic()
     deadline = t_start + request.time_limit if request.time_limit > 0 else None
     stop = should_stop or (lambda: False)
+    timings: dict[str, float] = {}
+    lap = _Laps(timings)
 
     problem, task, params = build_problem(request, robot)
-    backend = get_backend(request.backend)
-    backend.prepare(problem.m)
-    size = dict(problem_size(problem.m))
+    lap("build_problem_s")
+    backend = backend if backend is not None else get_backend(request.backend)
+    index = ModelIndex.build(problem.m)  # once: the backend and the size tally share it
+    lap("model_index_s")
+    backend.prepare(problem.m, index)
+    lap("prepare_s")
+    size = dict(problem_size(problem.m, index))
     size.setdefault("complementarities", len(problem.complementarity_constraints()))
+    lap("problem_size_s")
 
     attempts: list[SeedAttempt] = []
     for seed in request.seeds[: request.max_seed_attempts]:
@@ -102,8 +116,10 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
             if progress is not None:
                 progress(stage)
 
+        lap("seeding_s")
         result = run_ladder(problem, backend, cfg, progress=on_stage, should_stop=should_stop,
                             deadline=deadline, seed=seed)
+        lap("ladder_s")
         if not result.success:
             attempts.append(SeedAttempt(seed, result.stages, result.message))
             if deadline is not None and time.monotonic() >= deadline:
@@ -111,7 +127,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
             continue
         req = {**request.to_dict(), "seed_used": seed, "horizon": problem.spec.horizon,
                "seeding": settings.seeding, "task_params": params.__dict__,
-               "fallbacks": result.fallbacks, "elapsed_s": time.monotonic() - t_start}
+               "fallbacks": result.fallbacks, "elapsed_s": time.monotonic() - t_start,
+               "timings": timings}
         traj = extract_trajectory(problem, task.name, req, result.stages, size)
         traj.extras.update(stage_history(history))
         report = verify_trajectory(traj, problem.robot, friction=request.friction,
@@ -119,13 +136,28 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                                    horizon=problem.spec.horizon, tolerances=settings.verify)
         add_task_checks(report, task.check(traj, params, problem.bw, cfg.final_eps))
         traj.verification = report
+        lap("extract_verify_s")
         if report["passed"]:
             return traj
         attempts.append(SeedAttempt(seed, result.stages,
                                     f"seed {seed}: verification failed: {report['failed']}",
                                     report))
     tried = ", ".join(a.message for a in attempts) or "no seed tried"
-    raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts)
+    raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts,
+                      timings=timings, problem_size=size)
+
+
+class _Laps:
+    """Adds the time since the previous lap to ``timings[name]`` (phases repeat per seed)."""
+
+    def __init__(self, timings: dict[str, float]) -> None:
+        self.timings = timings
+        self.last = time.perf_counter()
+
+    def __call__(self, name: str) -> None:
+        now = time.perf_counter()
+        self.timings[name] = self.timings.get(name, 0.0) + now - self.last
+        self.last = now
 
 
 def add_task_checks(report: dict[str, Any], checks: dict[str, tuple[float, float]]) -> None:

@@ -17,9 +17,9 @@ from traj_gen.optimize.backends.base import ModelIndex
 _INF = 1e19
 
 
-def problem_size(model: pe.ConcreteModel) -> dict[str, int]:
+def problem_size(model: pe.ConcreteModel, index: ModelIndex | None = None) -> dict[str, int]:
     """Ipopt's tally: variables by bound type, equalities, inequalities by bound type."""
-    idx = ModelIndex.build(model)
+    idx = index if index is not None else ModelIndex.build(model)
     lb, ub = idx.var_bounds()
     keep = ~(np.isfinite(lb) & (lb == ub))
     has_lb, has_ub = (lb > -_INF)[keep], (ub < _INF)[keep]

@@ -79,6 +79,9 @@ class SolveOptions:
     extra: dict[str, Any] = field(default_factory=dict)
     warm_start_multipliers: bool = False
     iteration_callback: IterationCallback | None = None
+    # Ask the solver for its timing statistics, so the result can tell linear algebra apart
+    # (SolveResult.linear_algebra_time). Off by default: the timers cost a few per cent.
+    timing_statistics: bool = False
 
     def ipopt_options(self, warm_multipliers: bool) -> dict[str, Any]:
         """The raw Ipopt option dict these settings stand for."""
@@ -116,7 +119,8 @@ class SolveResult:
     """What one solve produced. ``constraint_violation`` and ``bound_violation`` are the
     max absolute violations at the returned point, evaluated by us through Pyomo (not the
     solver's own inf_pr). ``eval_time`` is wall time in function/derivative evaluations
-    (None if the backend cannot tell); ``eval_breakdown`` splits it per function."""
+    (None if the backend cannot tell); ``eval_breakdown`` splits it per function;
+    ``solver_time`` is the solver's own total and ``linear_algebra_time`` its KKT solves."""
 
     status: str
     success: bool
@@ -132,6 +136,8 @@ class SolveResult:
     eval_time: float | None = None
     solver_time: float | None = None
     eval_breakdown: dict[str, float] = field(default_factory=dict)
+    linear_algebra_time: float | None = None  # only with SolveOptions.timing_statistics
+    timing: dict[str, float] = field(default_factory=dict)  # Ipopt's timing statistics, s
 
 
 @runtime_checkable
@@ -140,7 +146,7 @@ class Backend(Protocol):
 
     name: str
 
-    def prepare(self, model: pe.ConcreteModel) -> None: ...
+    def prepare(self, model: pe.ConcreteModel, index: ModelIndex | None = None) -> None: ...
 
     def solve(self, model: pe.ConcreteModel, options: SolveOptions,
               warm: WarmStart | None = None) -> SolveResult: ...

@@ -12,6 +12,10 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+import tempfile
+from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -29,6 +33,7 @@ from traj_gen.optimize.backends.base import (
     violations_from_values,
 )
 from traj_gen.optimize.backends.pyomo_converter import CasadiNLP, convert
+from traj_gen.optimize.backends.solver_log import parse_solver_log
 
 log = logging.getLogger(__name__)
 
@@ -91,10 +96,10 @@ class CasadiBackend:
         self._hook: _IterationHook | None = None
 
     # ------------------------------------------------------------------------------------
-    def prepare(self, model: pe.ConcreteModel) -> None:
+    def prepare(self, model: pe.ConcreteModel, index: ModelIndex | None = None) -> None:
         """Convert the model and build the first solver (with its symbolic derivatives)."""
         with Stopwatch() as sw:
-            self.nlp = convert(model, ModelIndex.build(model))
+            self.nlp = convert(model, index if index is not None else ModelIndex.build(model))
         self.conversion_time = sw.elapsed
         self._solvers.clear()
         self._derivs = {}
@@ -156,6 +161,15 @@ class CasadiBackend:
             args["lam_x0"], args["lam_g0"] = warm.lam_x, warm.lam_g
 
         hook = options.iteration_callback is not None
+        timing_file = None
+        if options.timing_statistics:
+            # CasADi's Ipopt prints its timing statistics only to a journal file. A file per
+            # solve means a solver object per solve: milliseconds, the derivatives are shared.
+            fd, timing_file = tempfile.mkstemp(prefix="traj_gen_ipopt_", suffix=".log")
+            os.close(fd)
+            options = replace(options, extra={**options.extra, "output_file": timing_file,
+                                              "file_print_level": 3,
+                                              "print_timing_statistics": "yes"})
         solver = self._solver(options, use_mult, hook)
         if hook and self._hook is not None:
             self._hook.target, self._hook.sense = options.iteration_callback, nlp.sense
@@ -171,6 +185,12 @@ class CasadiBackend:
         stats = _safe_stats(solver)
         if self._hook is not None:
             self._hook.target = None
+        timing = None
+        if timing_file is not None:
+            self._solvers = {k: v for k, v in self._solvers.items() if v is not solver}
+            del solver  # closes the journal file
+            timing = parse_solver_log(Path(timing_file).read_text(errors="replace"))
+            Path(timing_file).unlink(missing_ok=True)
 
         if sol is not None:
             x = np.asarray(sol["x"]).ravel()
@@ -209,6 +229,8 @@ class CasadiBackend:
             eval_time=sum(breakdown.values()),
             solver_time=float(total) if total is not None else sw.elapsed,
             eval_breakdown=breakdown,
+            linear_algebra_time=timing.linear_algebra_time if timing is not None else None,
+            timing=timing.timing if timing is not None else {},
         )
 
 

@@ -7,14 +7,14 @@ variable values; multipliers go out through the ``dual``, ``ipopt_zL_in`` and
 ``warm_start_init_point yes``. Signs are converted from the AMPL/Pyomo convention
 (``dual`` of an active ``<=`` row is negative when minimising, ``zL >= 0``, ``zU <= 0``)
 to the CasADi convention of :mod:`base` (``lam_g = -dual``, ``lam_x = -(zL + zU)``).
-Iterations and the exit message are parsed from the solver log.
+Iterations, the exit message and the time split are parsed from the solver log
+(:mod:`solver_log`).
 """
 
 from __future__ import annotations
 
 import math
 import os
-import re
 import shutil
 import tempfile
 from typing import Any
@@ -33,25 +33,7 @@ from traj_gen.optimize.backends.base import (
     map_ipopt_status,
     violations,
 )
-
-# The EXIT lines Ipopt (and POUNCE, which mirrors them) print, as Ipopt status names.
-_EXIT_LINES: list[tuple[str, str]] = [
-    ("Optimal Solution Found", "Solve_Succeeded"),
-    ("Solved To Acceptable Level", "Solved_To_Acceptable_Level"),
-    ("Feasible point for square problem found", "Feasible_Point_Found"),
-    ("Maximum Number of Iterations Exceeded", "Maximum_Iterations_Exceeded"),
-    ("Maximum CPU time exceeded", "Maximum_CpuTime_Exceeded"),
-    ("Maximum wallclock time exceeded", "Maximum_WallTime_Exceeded"),
-    ("Maximum Wall Time Exceeded", "Maximum_WallTime_Exceeded"),
-    ("Converged to a point of local infeasibility", "Infeasible_Problem_Detected"),
-    ("Restoration Failed", "Restoration_Failed"),
-    ("Search Direction is becoming Too Small", "Search_Direction_Becomes_Too_Small"),
-    ("Iterates diverging", "Diverging_Iterates"),
-    ("Problem has too few degrees of freedom", "Not_Enough_Degrees_Of_Freedom"),
-    ("Stopping optimization at current point as requested by user", "User_Requested_Stop"),
-    ("Invalid number in NLP function or derivative detected", "Invalid_Number_Detected"),
-    ("Error in step computation", "Error_In_Step_Computation"),
-]
+from traj_gen.optimize.backends.solver_log import parse_solver_log
 
 # Fallback when the log has no EXIT line: Pyomo's termination condition.
 _TC_STATUS: dict[Any, str] = {
@@ -61,24 +43,6 @@ _TC_STATUS: dict[Any, str] = {
     TerminationCondition.maxTimeLimit: "Maximum_WallTime_Exceeded",
     TerminationCondition.infeasible: "Infeasible_Problem_Detected",
 }
-
-_ITER_RE = re.compile(r"Number of Iterations\.*:\s*(\d+)")
-_EXIT_RE = re.compile(r"EXIT:\s*(.+)")
-_FUNC_TIME_RE = re.compile(r"Total seconds in NLP function evaluations\s*=\s*([0-9.eE+-]+)")
-
-
-def parse_log(text: str) -> tuple[int | None, str | None, float | None]:
-    """(iterations, Ipopt status name, seconds in function evaluations) from a solver log."""
-    it = _ITER_RE.findall(text)
-    iterations = int(it[-1]) if it else None
-    raw = None
-    exits = _EXIT_RE.findall(text)
-    if exits:
-        line = exits[-1].strip()
-        raw = next((name for key, name in _EXIT_LINES if key.lower() in line.lower()), line)
-    ft = _FUNC_TIME_RE.findall(text)
-    return iterations, raw, (float(ft[-1]) if ft else None)
-
 
 def _suffix(model: pe.ConcreteModel, name: str, direction: Any) -> Any:
     """The model's Suffix ``name`` (created on first use; the solver plugins look them up
@@ -114,9 +78,9 @@ class SolverFactoryBackend:
         except Exception:  # a missing plugin module, a broken executable, ...
             return False
 
-    def prepare(self, model: pe.ConcreteModel) -> None:
+    def prepare(self, model: pe.ConcreteModel, index: ModelIndex | None = None) -> None:
         """Index the model (for warm-start arrays) and declare the multiplier suffixes."""
-        self.index = ModelIndex.build(model)
+        self.index = index if index is not None else ModelIndex.build(model)
         _suffix(model, "dual", pe.Suffix.IMPORT_EXPORT)
         _suffix(model, "ipopt_zL_out", pe.Suffix.IMPORT)
         _suffix(model, "ipopt_zU_out", pe.Suffix.IMPORT)
@@ -172,6 +136,8 @@ class SolverFactoryBackend:
         # The log goes to a file, not the console; the summary (iteration count, EXIT line,
         # timing) only appears from print_level 3 on.
         ipopt_opts["print_level"] = max(int(ipopt_opts.get("print_level", 0)), 3)
+        if options.timing_statistics:
+            ipopt_opts["print_timing_statistics"] = "yes"
         fd, logfile = tempfile.mkstemp(prefix=f"traj_gen_{self.name}_", suffix=".log")
         os.close(fd)
         results = None
@@ -187,7 +153,8 @@ class SolverFactoryBackend:
         finally:
             os.unlink(logfile)
 
-        iterations, raw, func_time = parse_log(log_text)
+        parsed = parse_solver_log(log_text)
+        raw = parsed.raw_status
         if raw is None:
             tc = results.solver.termination_condition if results is not None else None
             raw = _TC_STATUS.get(tc, f"unknown ({tc})")
@@ -201,7 +168,7 @@ class SolverFactoryBackend:
         return SolveResult(
             status=status,
             success=status in SUCCESS_STATUSES and math.isfinite(g_viol),
-            iterations=iterations,
+            iterations=parsed.iterations,
             wall_time=sw.elapsed,
             objective=objective,
             constraint_violation=g_viol,
@@ -210,8 +177,10 @@ class SolverFactoryBackend:
             warm=WarmStart(x=idx.primal(), lam_x=lam_x, lam_g=lam_g),
             raw_status=raw,
             backend=self.name,
-            eval_time=func_time,
-            solver_time=None,
+            eval_time=parsed.eval_time,
+            solver_time=parsed.total_time,
+            linear_algebra_time=parsed.linear_algebra_time,
+            timing=parsed.timing,
         )
 
 
