@@ -166,8 +166,11 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             cap_s = _min_or_none(remaining, cfg.stage_time_limit)
             if remaining is not None and remaining <= 0:
                 stats.append(StageStats(st.index, st.eps, st.objective, "time_limit", False, 0,
-                                        0.0, math.nan, math.nan, name))
-                return LadderResult(stats, False, "time limit reached", fallbacks)
+                                        0.0, math.nan, math.nan, name, solves=0))
+                if progress is not None:  # the caller sees which stage the deadline ended
+                    progress(stats[-1])
+                return LadderResult(stats, False, f"seed {seed}: time limit reached before "
+                                    f"stage {st.index} (eps = {st.eps:g})", fallbacks)
             extra = dict(cfg.ipopt_extra)
             if mult:
                 extra.update(cfg.warm_extra)
