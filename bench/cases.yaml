@@ -21,25 +21,15 @@ full:
     monopod: {stage_s: 300, run_s: 900, hard_s: 1200}
     biped: {stage_s: 1800, run_s: 3600, hard_s: 4200}  # stage 0 of the 2 m/s gait took 1261 s once
   cases:
-    - {name: monopod-hop-cone-mu0.2, group: monopod-hop-mu0.2, caps: monopod,
-       request: {robot: monopod, task: monopod-hop, friction: cone, mu: 0.2, nodes: 50,
-                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
-    - {name: monopod-hop-pyramid-mu0.2, group: monopod-hop-mu0.2, caps: monopod,
-       request: {robot: monopod, task: monopod-hop, friction: pyramid, mu: 0.2, nodes: 50,
-                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
-    - {name: monopod-hop-cone-mu1.0, group: monopod-hop-mu1.0, caps: monopod,
-       request: {robot: monopod, task: monopod-hop, friction: cone, mu: 1.0, nodes: 50,
-                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
-    - {name: monopod-hop-pyramid-mu1.0, group: monopod-hop-mu1.0, caps: monopod,
-       request: {robot: monopod, task: monopod-hop, friction: pyramid, mu: 1.0, nodes: 50,
-                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
-    # Biped cases: casadi only and two seeds. At N = 100 one seed takes 35-40 min with casadi,
-    # and pounce was 2.4x slower than casadi on the monopod, so every extra (backend, seed) is
-    # about another hour; the backend comparison is made on the monopod's seeds 0-1.
+    # Biped cases first: they are the long pole (35-45 min per seed at N = 100 with casadi),
+    # and the turn's phase waits for them. Casadi only, and the seeds a 3-hour session allows:
+    # the steady state's seed 0 (which also gives the turn its apex) and two turn seeds.
+    # pounce did not finish a monopod ladder within 900 s (casadi: 91-209 s), so a biped
+    # pounce seed would be hours; the backend comparison is the monopod's cone mu 0.2, seeds 0-1.
     - {name: biped-steady-2ms, caps: biped, backends: [casadi],
        request: {robot: biped, task: steady-state, target_speed: 2.0, friction: cone, mu: 0.2,
                  nodes: 100, final_eps: 1.0e-4, extras: {horizon: 1.0, swing_height: 0.05}},
-       seeds: [0, 1]}
+       seeds: [0]}
     # Prerequisite (the 2 m/s gait's apex) resolved through traj_gen.runner: first from a
     # successful biped-steady-2ms run of this benchmark, else solved once in its own process
     # (not counted in the turn's times).
@@ -48,6 +38,19 @@ full:
                  mu: 0.2, nodes: 100, final_eps: 1.0e-4,
                  extras: {horizon: 1.0, final_velocity: rotated}},
        seeds: [0, 1]}
+    - {name: monopod-hop-cone-mu0.2, group: monopod-hop-mu0.2, caps: monopod,
+       request: {robot: monopod, task: monopod-hop, friction: cone, mu: 0.2, nodes: 50,
+                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: [0, 1]}}
+    - {name: monopod-hop-pyramid-mu0.2, group: monopod-hop-mu0.2, caps: monopod,
+       request: {robot: monopod, task: monopod-hop, friction: pyramid, mu: 0.2, nodes: 50,
+                 final_eps: 1.0e-4}, seeds: [0, 1, 2, 3, 4], backend_seeds: {pounce: []}}
+    # mu = 1.0: three seeds (time budget); pounce only on the first case (see above).
+    - {name: monopod-hop-cone-mu1.0, group: monopod-hop-mu1.0, caps: monopod,
+       request: {robot: monopod, task: monopod-hop, friction: cone, mu: 1.0, nodes: 50,
+                 final_eps: 1.0e-4}, seeds: [0, 1, 2], backend_seeds: {pounce: []}}
+    - {name: monopod-hop-pyramid-mu1.0, group: monopod-hop-mu1.0, caps: monopod,
+       request: {robot: monopod, task: monopod-hop, friction: pyramid, mu: 1.0, nodes: 50,
+                 final_eps: 1.0e-4}, seeds: [0, 1, 2], backend_seeds: {pounce: []}}
   # py-spy samples (native frames too) the first casadi seed of this case, the slowest one, in
   # its own timed run; "slowest" instead adds an extra sampled run of whichever case was slowest
   profile: biped-turn-right45-2ms

@@ -368,6 +368,11 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
         rows.append([t["target"], t["goal"], _f(t["measured"], ".3g") + (
             f" {t['unit']}" if t["measured"] is not None else ""), t["setting"], met, dist])
     L += _table(["target", "goal", "measured", "setting", "met", "distance"], rows)
+    findings = Path(__file__).with_name("findings.md")
+    if meta.get("mode") == "full" and findings.is_file():
+        # Hand-written reading of this run (where the time goes, why the targets are missed),
+        # kept beside the generated tables so a regenerated summary does not lose it.
+        L += [findings.read_text().rstrip(), ""]
 
     L += ["## Model build", "", "SymPy derivation into an empty cache (per robot, own "
           "process):", ""]
