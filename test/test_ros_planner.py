@@ -30,13 +30,15 @@ from traj_gen.ros.publishing import GRF_QOS, LATCHED_QOS  # noqa: E402
 
 
 class Graph:
-    def __init__(self, library: Path) -> None:
+    def __init__(self, library: Path, **params) -> None:
+        """A planner node (``params``: more of its parameters) and a client node."""
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
         self.planner = PlannerNode(context=self.context, parameter_overrides=[
             Parameter("library_folder", value=str(library)),
-            Parameter("animate", value=False)])
+            Parameter("animate", value=False),
+            *(Parameter(k, value=v) for k, v in params.items())])
         self.client_node = Node("test_client", context=self.context)
         for node in (self.planner, self.client_node):
             self.executor.add_node(node)

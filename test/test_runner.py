@@ -1,22 +1,33 @@
 """The multi-seed runner, presets, prerequisite resolution and the report, on tiny problems.
 
-The solves here are deliberately crude (N = 12, ladder stopped at eps = 100: two stages) so
-the plumbing is tested in seconds; physics at realistic N is test_tasks_biped.py's job.
+The runner's mechanics (process pool, every seed kept, optimum marked, failed seeds, resume)
+run on crude monopod hops (N = 12, ladder stopped at eps = 100: two stages), solved in
+seconds. The biped experiments (a prerequisite found in a sibling folder, the report) reuse
+the session's small-N steady gait and acceleration (conftest.py): saved as an experiment's
+seed file, ``resume`` reads them back as the very problems the runner poses, so nothing biped
+is solved here again. Physics at realistic N is test_tasks_biped.py's job.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+from biped_cases import FINAL_EPS, N
+
 from traj_gen.errors import InvalidRequest
+from traj_gen.request import PlanRequest
 from traj_gen.runner import (
+    Experiment,
     default_resolver,
     find_solved,
     load_experiment,
@@ -25,9 +36,24 @@ from traj_gen.runner import (
     run_experiment,
 )
 
-PRESETS = sorted((Path(__file__).resolve().parents[1] / "config" / "experiments")
-                 .glob("biped_*.yaml"))
-TINY = {"nodes": 24, "final_eps": 100.0}  # N = 12 took minutes per stage
+PRESET_DIR = Path(__file__).resolve().parents[1] / "config" / "experiments"
+PRESETS = sorted(PRESET_DIR.glob("biped_*.yaml"))
+TINY = {"nodes": 12, "final_eps": 100.0}  # monopod: two ladder stages, seconds per seed
+SMALL = {"nodes": N, "final_eps": FINAL_EPS}  # biped: the session solves' N and eps
+
+
+def monopod_experiment(**changes: Any) -> Experiment:
+    request = PlanRequest(robot="monopod", task="monopod-hop", target_speed=1.0,
+                          max_seed_attempts=1, backend="casadi", **changes)
+    return Experiment(name="monopod_hop", request=request, source="test_runner.py")
+
+
+def run_resumed(exp: Experiment, out: Path, traj: Any, **kw: Any) -> dict[str, Any]:
+    """``exp`` run into ``out`` with ``traj`` (a session solve) as its solved seed file."""
+    seed = traj.request["seed_used"]
+    out.mkdir(parents=True)
+    traj.save(out / f"seed_{seed}.npz")
+    return run_experiment(exp, out, seeds=[seed], workers=1, resume=True, **SMALL, **kw)
 
 
 def test_every_thesis_experiment_has_a_preset():
@@ -67,9 +93,7 @@ def test_bad_preset_key_is_named(tmp_path):
 
 
 def test_request_key_ignores_search_fields_and_fills_defaults():
-    exp = load_experiment(PRESETS[0].parent / "biped_steady_2ms.yaml")
-    from dataclasses import replace
-
+    exp = load_experiment(PRESET_DIR / "biped_steady_2ms.yaml")
     a = exp.request
     b = replace(a, seeds=[7], max_seed_attempts=3, backend="casadi",
                 extras={"horizon": 1.0})  # swing_height 0.05 is the default
@@ -77,17 +101,20 @@ def test_request_key_ignores_search_fields_and_fills_defaults():
     assert request_key(a) != request_key(replace(a, nodes=50))
 
 
+# ----- the runner's mechanics, on monopod hops -------------------------------------------
+
 @pytest.fixture(scope="module")
-def steady_run(tmp_path_factory):
-    root = tmp_path_factory.mktemp("experiments")
-    exp = load_experiment(PRESETS[0].parent / "biped_steady_2ms.yaml")
-    index = run_experiment(exp, root / exp.name, seeds=[0, 1], workers=2, **TINY)
-    return root, exp, index
+def monopod_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("experiments") / "monopod_hop"
+    index = run_experiment(monopod_experiment(), out, seeds=[0, 1], workers=2, **TINY)
+    return out, index
 
 
-def test_runner_keeps_every_seed_and_marks_the_optimum(steady_run):
-    root, exp, _index = steady_run
-    on_disk = json.loads((root / exp.name / "results.json").read_text())
+def test_runner_keeps_every_seed_and_marks_the_optimum(monopod_run):
+    out, index = monopod_run
+    on_disk = json.loads((out / "results.json").read_text())
+    assert on_disk["optimum_file"] == index["optimum_file"]
+    assert on_disk["workers"] == 2  # two seeds, two workers: the process-pool path
     assert on_disk["seed_count"] == 2 and [r["seed"] for r in on_disk["seeds"]] == [0, 1]
     assert on_disk["success_count"] >= 1
     ok = [r for r in on_disk["seeds"] if r["success"]]
@@ -95,33 +122,82 @@ def test_runner_keeps_every_seed_and_marks_the_optimum(steady_run):
     assert on_disk["optimum_seed"] == best["seed"] and best["optimum"]
     assert sum(r["optimum"] for r in on_disk["seeds"]) == 1
     for r in ok:
-        assert (root / exp.name / r["file"]).is_file()
+        assert (out / r["file"]).is_file()
         assert r["wall_time_s"] > 0 and r["stages"][-1]["eps"] == TINY["final_eps"]
 
 
-def test_prerequisite_found_in_sibling_folder_and_shared(steady_run):
-    from dataclasses import replace
+def test_resume_reads_solved_seeds_back_and_solves_only_the_rest(monopod_run, tmp_path):
+    out, first = monopod_run
+    again = tmp_path / out.name
+    shutil.copytree(out, again)
+    index = run_experiment(monopod_experiment(), again, seeds=[0, 1, 2], workers=1,
+                           resume=True, **TINY)
+    by_seed = {r["seed"]: r for r in index["seeds"]}
+    assert sorted(by_seed) == [0, 1, 2] and index["seed_count"] == 3
+    for r in first["seeds"]:
+        if r["success"]:  # read back from its file, not solved again
+            assert by_seed[r["seed"]].get("resumed") and by_seed[r["seed"]]["file"] == r["file"]
+            assert by_seed[r["seed"]]["objective"] == r["objective"]
+    assert not by_seed[2].get("resumed") and by_seed[2]["stages"]  # solved, in this process
+    assert sum(r["optimum"] for r in index["seeds"]) == 1
+
+
+def test_failed_seeds_are_kept_and_none_is_the_optimum(tmp_path):
+    # A time limit the ladder has passed before its first stage: every seed fails, quickly.
+    out = tmp_path / "monopod_hop"
+    index = run_experiment(monopod_experiment(time_limit=1e-3), out, seeds=[0, 1], workers=1,
+                           **TINY)
+    on_disk = json.loads((out / "results.json").read_text())
+    assert [r["seed"] for r in on_disk["seeds"]] == [0, 1]  # failed seeds are not replaced
+    assert on_disk["success_count"] == 0 and on_disk["optimum_seed"] is None
+    for r in on_disk["seeds"]:
+        assert not r["success"] and not r["optimum"] and r["file"] is None
+        assert "no seed succeeded" in r["message"]
+        assert [s["status"] for s in r["stages"]] == ["time_limit"]
+    assert index["optimum_file"] is None
+
+
+# ----- biped experiments, from the session's solves ------------------------------------
+
+@pytest.fixture(scope="module")
+def steady_run(tmp_path_factory, steady):
+    root = tmp_path_factory.mktemp("experiments")
+    exp = load_experiment(PRESET_DIR / "biped_steady_2ms.yaml")
+    index = run_resumed(exp, root / exp.name, steady)
+    (rec,) = index["seeds"]
+    assert rec.get("resumed"), "the session's gait is not biped_steady_2ms at this N"
+    return root, exp, index
+
+
+def test_prerequisite_found_in_sibling_folder_and_resolved_once(steady_run, accel):
+    from traj_gen.trajectory import Trajectory
 
     root, _steady_exp, steady_index = steady_run
-    exp = load_experiment(PRESETS[0].parent / "biped_accel_2ms.yaml")
-    (pre,) = prerequisite_requests(exp, replace(exp.request, **TINY))
+    exp = load_experiment(PRESET_DIR / "biped_accel_2ms.yaml")
+    (pre,) = prerequisite_requests(exp, replace(exp.request, **SMALL))
     found = find_solved(pre, [root])
     assert found is not None and found.name == steady_index["optimum_file"]
 
+    asked = []
+
     def no_solving(request):  # the resolver must not plan: the sibling has the answer
+        asked.append(request)
         path = find_solved(request, [root])
         assert path is not None, "prerequisite would have been re-solved"
         return default_resolver(search=[root])(request)
 
-    index = run_experiment(exp, root / exp.name, seeds=[0], workers=1, resolver=no_solving,
-                           **TINY)
+    index = run_resumed(exp, root / exp.name, accel, resolver=no_solving)
+    assert [r.task for r in asked] == ["steady-state"]  # resolved once, before the seeds
     assert index["prerequisites"][0]["task"] == "steady-state"
     assert index["request"]["extras"]["apex"]["source"].startswith("steady-state:")
-    if index["success_count"]:
-        from traj_gen.trajectory import Trajectory
-
-        traj = Trajectory.load(root / exp.name / index["optimum_file"])
-        assert traj.request["extras"]["apex"]["q"]  # the seed file carries its apex
+    # Resumed only if the seed file's problem is the runner's, i.e. the apex the runner
+    # attached from the sibling is the one the session's accel was planned from.
+    (rec,) = index["seeds"]
+    assert rec.get("resumed"), "the request with the sibling's apex is not the session's accel"
+    assert rec["success"] and rec["optimum"]
+    traj = Trajectory.load(root / exp.name / index["optimum_file"])
+    steady = Trajectory.load(found)
+    assert traj.request["extras"]["apex"]["q"] == pytest.approx(list(steady.q[0]))
 
 
 def test_report_writes_tables_and_figures(steady_run, tmp_path):
@@ -134,5 +210,5 @@ def test_report_writes_tables_and_figures(steady_run, tmp_path):
     assert f"## {exp.name}" in text and "succeeded" in text
     assert "trajectory duration [ms]" in text and "wall [s]" in text
     assert "Thesis reference `steady_2.0`" in text
-    if index["success_count"]:
-        assert (tmp_path / "report_figures" / exp.name / "speed.png").is_file()
+    assert index["success_count"] == 1
+    assert (tmp_path / "report_figures" / exp.name / "speed.png").is_file()

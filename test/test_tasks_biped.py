@@ -3,7 +3,8 @@ deceleration, a 45 deg right turn and the stitched accel + steady + decel.
 
 One steady-state gait is solved per session and reused as the apex for the other tasks.
 The solves are session fixtures (test/conftest.py, test/biped_cases.py), shared with the
-stitcher-node test.
+stitcher-node test; the turn is the one the planner node plans from its library
+(``planned_turn``, test_ros_prerequisites.py).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import pytest
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from biped_cases import SPEED, plan_task, request
+from biped_cases import SPEED, request
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.request import PlanRequest
@@ -98,10 +99,12 @@ def test_deceleration_starts_at_the_apex_and_ends_at_rest(decel, steady, biped):
     assert np.max(np.abs(decel.dq[-1])) < 1e-6
 
 
-def test_right_turn_45_reaches_heading_and_velocity_direction(biped, apex_extras, steady):
+def test_right_turn_45_reaches_heading_and_velocity_direction(planned_turn, apex_extras, steady):
     from traj_gen.tasks.turn import heading_errors
 
-    traj = plan_task(biped, "turn", apex_extras, turn_angle=45.0)
+    # Planned by the planner node from the gait in its library (conftest.py), same problem.
+    traj = planned_turn.trajectory
+    assert traj is not None, planned_turn.result.message
     assert traj.success, traj.verification["failed"]
     params = get_task("turn").params(request("turn", extras=apex_extras, turn_angle=45.0))
     err = heading_errors(traj, params)

@@ -2,6 +2,7 @@
 
     traj-gen plan monopod-hop --friction cone --mu 0.2 --seed 3 [--nodes 50]
              [--final-eps 1e-4] [--backend auto] [--out FILE.npz]
+    traj-gen plan turn --target-speed 2 [--library DIR] [--set apex_from=FILE]
     traj-gen run config/experiments/EXPERIMENT.yaml [--seeds 0 1 2] [--out DIR]
     traj-gen report DIR... [--out FILE.md]
     traj-gen replay FILE.mcap [--rate R]
@@ -19,15 +20,24 @@ from collections.abc import Sequence
 from typing import Any
 
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
+from traj_gen.io.library import DEFAULT_FOLDER as DEFAULT_LIBRARY
 from traj_gen.trajectory import StageStats
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CANCELLED = 0, 1, 2, 130
+
+PLAN_EPILOG = """\
+acceleration, deceleration and turn start or end at the apex of the steady-state gait at the
+same speed, N, friction, mu and final eps. Unless --set apex_from=FILE (.npz or .mcap) names
+it, the apex is taken from the trajectory library (--library, the planner node's default
+folder), else that gait is solved first and recorded there, so the next plan reuses it."""
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="traj-gen", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
-    plan = sub.add_parser("plan", help="plan one trajectory through the epsilon ladder")
+    plan = sub.add_parser("plan", help="plan one trajectory through the epsilon ladder",
+                          epilog=PLAN_EPILOG,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
     plan.add_argument("task", help="task name, e.g. monopod-hop")
     plan.add_argument("--friction", choices=("cone", "pyramid"))
     plan.add_argument("--mu", type=float)
@@ -40,7 +50,12 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--time-limit", type=float, help="s, 0 = none")
     plan.add_argument("--backend")
     plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                      help="task parameter (yaml value), e.g. --set flight_time=0.1")
+                      help="task parameter (yaml value), e.g. --set flight_time=0.1 or "
+                      "--set apex_from=steady.npz")
+    plan.add_argument("--library", default=str(DEFAULT_LIBRARY),
+                      help="trajectory library where the apex of acceleration, deceleration "
+                      "and turn is looked up and a solved steady-state gait is recorded "
+                      "(default: %(default)s)")
     plan.add_argument("--out", help="write the Trajectory here (.npz)")
     plan.set_defaults(func=_cmd_plan)
     # The replay runner imports rclpy only when it runs, so `plan` works without ROS.
@@ -105,15 +120,33 @@ def format_problem_size(size: dict[str, int]) -> str:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    from traj_gen import prerequisites
+    from traj_gen.io.library import Library
     from traj_gen.optimize.planner import plan
     from traj_gen.optimize.verify import format_report
+    from traj_gen.runner import default_resolver
 
     request = build_request(args)
-    request.validate()
+    pres = prerequisites.pending(request)  # validates (all but an apex still to be resolved)
     t0 = time.monotonic()
     print(f"planning {request.task} ({request.robot}, {request.friction}, mu = {request.mu:g}, "
           f"N = {request.nodes}, final eps = {request.final_eps:g}, seeds {request.seeds})",
           flush=True)
+    note = prerequisites.apex_note(request)
+    if pres:
+        def log(text: str) -> None:
+            print(text, flush=True)
+
+        # The runner's resolver without folders or library: it solves (stages as "[prereq]").
+        try:
+            resolved = prerequisites.resolve(request, pres, Library(args.library),
+                                             solve=default_resolver(log=log), log=log)
+        except SolveFailed as exc:
+            print(f"FAILED: {prerequisites.solve_label(pres[0])}: {exc}", file=sys.stderr)
+            return EXIT_FAILED
+        request, note = resolved.request, resolved.note
+    elif note:
+        print(f"{request.task}: {note}", flush=True)
 
     def progress(s: StageStats) -> None:
         print(format_stage(s, time.monotonic() - t0), flush=True)
@@ -124,7 +157,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(f"FAILED: {exc}", file=sys.stderr)
         return EXIT_FAILED
     print(f"seed {traj.request.get('seed_used')} succeeded: duration {traj.duration:.4f} s, "
-          f"total {time.monotonic() - t0:.1f} s")
+          f"total {time.monotonic() - t0:.1f} s" + (f"; {note}" if note else ""))
     print(format_problem_size(traj.problem_size))
     print(format_report(traj.verification))
     if args.out:

@@ -62,6 +62,44 @@ class Library:
         matches = sorted(self.folder.glob(f"*_{traj_id}.mcap"))
         return matches[0] if matches else None
 
+    def find_problem(self, problem_key: str, task: str) -> Path | None:
+        """A file whose index entry records ``problem_key`` (traj_gen.runner.request_key: the
+        same problem, whatever seeds or spelling of defaults solved it); of several, the one
+        with the lowest final objective, as the runner's optimum. Only entries written with
+        a key are found (the index is rebuilt from the files without one)."""
+        hits = []
+        for tid, entry in self.index().items():
+            if not isinstance(entry, dict) or entry.get("request_key") != problem_key:
+                continue
+            path = self.folder / str(entry.get("file", ""))
+            if entry.get("task") == task and is_id(tid) and path.is_file():
+                objective = entry.get("objective")
+                hits.append((objective if isinstance(objective, (int, float)) else float("inf"),
+                             path.name, path))
+        return min(hits)[2] if hits else None
+
+    def record(self, traj: Any, traj_id: str, path: Path | None = None, *,
+               stamp_ns: int | None = None, namespace: str = "/planner",
+               wall_time: float | None = None, records: list | None = None,
+               problem_key: str = "") -> Path:
+        """Write ``traj`` to its MCAP file (``path``, default ``path_for``) and index it.
+        ``problem_key`` (runner.request_key) lets :meth:`find_problem` find it again."""
+        import time
+
+        from traj_gen.io.mcap_io import write_trajectory
+
+        path = path or self.path_for(traj.task, traj_id)
+        write_trajectory(path, traj, stamp_ns or time.time_ns(), namespace, traj_id, wall_time,
+                         records=records)
+        info: dict[str, Any] = {"task": traj.task, "robot": traj.robot,
+                                "duration": traj.duration, "nodes": traj.n_nodes}
+        if problem_key:
+            info["request_key"] = problem_key
+        if traj.stages:
+            info["objective"] = float(traj.stages[-1].objective)
+        self.add(traj_id, path, info)
+        return path
+
     def add(self, traj_id: str, path: Path, info: dict[str, Any]) -> None:
         """Record a new file in index.json (atomically)."""
         index = self.index()

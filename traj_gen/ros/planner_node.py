@@ -11,6 +11,12 @@ The node is thin: it parses the request, calls traj_gen.optimize.planner.plan, c
 records. Solves run in the executor's worker threads (reentrant callback group with a
 MultiThreadedExecutor), so the node stays responsive; one lock makes sure two requests are
 never interleaved (the second is refused with "busy").
+
+Acceleration, deceleration and turn need the apex of a steady-state gait. Unless the request
+names one (extras ``apex`` / ``apex_from``), traj_gen.prerequisites resolves it inside the same
+request (same lock, same cancel and time limit): from the library, else by solving the gait
+first (its stages in the action feedback with ``solve: "prerequisite steady-state"``) and
+recording it to the library. The response says where the apex came from.
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -28,14 +34,17 @@ from rclpy.node import Node
 from traj_gen_msgs.action import PlanTrajectory as PlanAction
 from traj_gen_msgs.srv import PlanTrajectory
 
+from traj_gen import prerequisites
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed, TrajGenError
 from traj_gen.io.library import DEFAULT_FOLDER, Library, trajectory_id
-from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info, write_trajectory
+from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info
 from traj_gen.ros import convert
 from traj_gen.ros.publishing import SolutionPublisher
 from traj_gen.trajectory import Trajectory
 
 NODE_NAME = "planner"
+# progress(stage, solve): solve = the requested task, or "prerequisite steady-state".
+Progress = Callable[[Any, str], None]
 
 
 @dataclass
@@ -117,11 +126,16 @@ class PlannerNode(Node):
         return Library(self.param("library_folder"))
 
     def build_request(self, msg: Any) -> Any:
-        """PlanRequest message -> validated core PlanRequest (node defaults fill the zeros)."""
+        """PlanRequest message -> validated core PlanRequest (node defaults fill the zeros).
+        The apex of an acceleration, deceleration or turn may still be missing: every other
+        field is checked, and ``run`` resolves the apex (traj_gen.prerequisites)."""
         from traj_gen.request import PlanRequest
+        from traj_gen.tasks import get_task
 
         fields = convert.request_from_message(msg)
         fields["task"] = canonical_task(fields["task"])
+        if fields["robot"] is None:  # "empty = the task's default" (PlanRequest.msg)
+            fields["robot"] = get_task(fields["task"]).robot
         if fields["nodes"] is None:
             default = int(self.param(f"default_nodes.{_param_key(fields['task'])}"))
             fields["nodes"] = default or None
@@ -135,11 +149,12 @@ class PlannerNode(Node):
             fields["seeds"] = [int(s) for s in self.param("seeds")]
         fields["max_seed_attempts"] = int(self.param("max_seed_attempts"))
         request = PlanRequest.from_dict({k: v for k, v in fields.items() if v is not None})
-        return request.validate()
+        prerequisites.pending(request)  # validates (all but an apex still to be resolved)
+        return request
 
     # ----- the work, shared by the service and the action -----
 
-    def run(self, msg: Any, progress: Callable[[Any], None] | None = None,
+    def run(self, msg: Any, progress: Progress | None = None,
             should_stop: Callable[[], bool] | None = None) -> Outcome:
         if not self._busy.acquire(blocking=False):
             return Outcome(False, "busy: another request is being planned; try again when it "
@@ -154,29 +169,19 @@ class PlannerNode(Node):
         finally:
             self._busy.release()
 
-    def _run_locked(self, msg: Any, progress: Callable[[Any], None] | None,
+    def _run_locked(self, msg: Any, progress: Progress | None,
                     should_stop: Callable[[], bool] | None) -> Outcome:
         from traj_gen.optimize.planner import plan
+        from traj_gen.runner import request_key
 
         start = time.monotonic()
         try:
             request = self.build_request(msg)
+            pres = prerequisites.pending(request)
         except InvalidRequest as exc:
             return Outcome(False, f"invalid request: {exc}")
-        identity = request.to_dict()
-        tid = trajectory_id(identity)
-        library = self.library
-        if self.param("use_library"):
-            found = library.find(tid)
-            if found is not None:
-                try:
-                    traj, info = read_trajectory_with_info(found)
-                    return self.deliver(traj, tid, found, int(info.get("stamp_ns", 0)) or None,
-                                         served=True)
-                except McapReadError as exc:
-                    self.get_logger().warning(f"library file unreadable, solving again: {exc}")
-
         stop = should_stop or (lambda: False)
+        # The time limit covers the whole request, a prerequisite solve included.
         deadline = start + request.time_limit if request.time_limit > 0 else None
 
         def stopping() -> bool:
@@ -184,41 +189,95 @@ class PlannerNode(Node):
             return self._shutting_down.is_set() or stop() or late
 
         tally = {"iterations": 0}
+        solving = {"label": request.task}  # which solve an error or a stage belongs to
 
         def counting(stage: Any) -> None:  # iterations of every stage of every seed tried
-            tally["iterations"] += int(stage.iterations)
+            if solving["label"] == request.task:  # a prerequisite's are in its own recording
+                tally["iterations"] += int(stage.iterations)
             if progress is not None:
-                progress(stage)
+                progress(stage, solving["label"])
 
-        try:
-            traj = plan(request, progress=counting, should_stop=stopping,
+        def solve(req: Any) -> Trajectory:
+            return plan(req, progress=counting, should_stop=stopping,
                         settings=self.solver_settings())
+
+        def solve_prerequisite(pre: Any) -> Trajectory:
+            solving["label"] = prerequisites.solve_label(pre)
+            try:
+                return solve(pre)
+            finally:
+                solving["label"] = request.task
+
+        note = prerequisites.apex_note(request)
+        library = self.library
+        use_library = bool(self.param("use_library"))
+        try:
+            if pres:
+                resolved = prerequisites.resolve(
+                    request, pres, library, solve_prerequisite, log=self.get_logger().info,
+                    namespace=self.get_fully_qualified_name(), use_library=use_library)
+                request, note = resolved.request, resolved.note
+                if deadline is not None:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        return Outcome(False, f"time_limit: {request.time_limit:g} s used up "
+                                       f"by the prerequisite ({note}); ask again (it is in "
+                                       "the library now) or give a longer time_limit")
+                    request = replace(request, time_limit=left)  # not part of the id
         except Cancelled as exc:
-            return Outcome(False, f"canceled: {exc}", canceled=True)
+            return Outcome(False, f"canceled: {exc} ({solving['label']})", canceled=True)
+        except InvalidRequest as exc:
+            return Outcome(False, f"invalid request: {solving['label']}: {exc}")
+        except SolveFailed as exc:
+            return Outcome(False, f"solve failed: {solving['label']}: {exc}",
+                           attempts=exc.attempts)
+        identity = request.to_dict()
+        tid = trajectory_id(identity)
+        if use_library:
+            found = library.find(tid)
+            if found is not None:
+                try:
+                    traj, info = read_trajectory_with_info(found)
+                    return self.deliver(traj, tid, found, int(info.get("stamp_ns", 0)) or None,
+                                        served=True, note=note)
+                except McapReadError as exc:
+                    self.get_logger().warning(f"library file unreadable, solving again: {exc}")
+
+        after = f" ({note})" if pres else ""  # the prerequisite stays recorded for next time
+        try:
+            traj = solve(request)
+        except Cancelled as exc:
+            return Outcome(False, f"canceled: {exc}{after}", canceled=True)
         except InvalidRequest as exc:
             return Outcome(False, f"invalid request: {exc}")
         except SolveFailed as exc:
-            return Outcome(False, f"solve failed: {exc}", attempts=exc.attempts)
+            return Outcome(False, f"solve failed: {exc}{after}", attempts=exc.attempts)
         wall = time.monotonic() - start
         traj.request = {**traj.request, "wall_time": wall,
                         "iterations_all_seeds": tally["iterations"]}
         path = library.path_for(request.task, tid)
-        return self.deliver(traj, tid, path, None, served=False, wall_time=wall)
+        return self.deliver(traj, tid, path, None, served=False, wall_time=wall, note=note,
+                            problem_key=request_key(request))
 
     def deliver(self, traj: Trajectory, tid: str, path: Path, stamp_ns: int | None,
-                 served: bool, wall_time: float | None = None) -> Outcome:
+                served: bool, wall_time: float | None = None, note: str = "",
+                problem_key: str = "") -> Outcome:
+        """Record (unless ``served`` from the library), publish, answer. ``note``: where the
+        apex came from; ``problem_key`` (runner.request_key) is indexed with a new file."""
         ns = self.get_fully_qualified_name()
         stamp_ns = stamp_ns or time.time_ns()
         records = convert.trajectory_messages(traj, stamp_ns, ns, tid, wall_time)
         if not served:
-            write_trajectory(path, traj, stamp_ns, ns, tid, wall_time, records=records)
-            self.library.add(tid, path, {"task": traj.task, "robot": traj.robot,
-                                         "duration": traj.duration, "nodes": traj.n_nodes})
+            self.library.record(traj, tid, path, stamp_ns=stamp_ns, namespace=ns,
+                                wall_time=wall_time, records=records,
+                                problem_key=problem_key)
         self.publisher.publish(records, animate=bool(self.param("animate")))
         stats = convert.solve_stats_message(traj, wall_time)
         how = "served from the library" if served else f"solved in {stats.wall_time:.1f} s"
         message = (f"{traj.task}: {traj.n_nodes} nodes, {traj.duration:.3f} s, {how}, "
                    f"verified={stats.verified}")
+        if note:
+            message += f"; {note}"
         self.get_logger().info(f"{message}; recorded at {path}")
         return Outcome(True, message, tid, str(path), stats, trajectory=traj)
 
@@ -229,11 +288,13 @@ class PlannerNode(Node):
 
     def _on_goal(self, goal_handle: Any) -> Any:
         seeds = list(goal_handle.request.request.seeds) or [int(s) for s in self.param("seeds")]
-        state = {"seed_index": 0, "elapsed": 0.0, "last_index": -1}
+        state = {"seed_index": 0, "elapsed": 0.0, "last_index": -1, "solve": None}
         stage_count = self._stage_count(goal_handle.request.request.final_eps)
 
-        def progress(stage: Any) -> None:
-            if stage.index <= state["last_index"]:  # the ladder restarted: the next seed
+        def progress(stage: Any, solve: str) -> None:
+            if solve != state["solve"]:  # a prerequisite first, then the request: own seeds
+                state.update(solve=solve, seed_index=0, last_index=-1)
+            elif stage.index <= state["last_index"]:  # the ladder restarted: the next seed
                 state["seed_index"] += 1
             state["last_index"] = stage.index
             state["elapsed"] += float(stage.wall_time)
@@ -241,6 +302,7 @@ class PlannerNode(Node):
             feedback = PlanAction.Feedback()
             feedback.stage = convert.stage_message(stage, seed=seed, stage_count=stage_count,
                                                    elapsed=state["elapsed"])
+            feedback.solve = solve
             goal_handle.publish_feedback(feedback)
 
         outcome = self.run(goal_handle.request.request, progress,

@@ -16,62 +16,33 @@ from typing import Any
 
 import numpy as np
 
-from traj_gen.errors import InvalidRequest
 from traj_gen.tasks.apex import (
-    BIPED_COORDINATES,
-    ApexState,
+    APEX_EXTRA_KEYS,
+    ApexTask,
+    ApexTaskParams,
     apex_from_extras,
-    apex_prerequisites,
-    check_range,
     constrain_end,
     fix_start_state,
-    speed_of,
+    reject_turn,
     state_gap,
     task_extras,
 )
 
-_EXTRA_KEYS = ("horizon", "apex", "apex_from")
-
 
 @dataclass(frozen=True)
-class AccelerationParams:
-    # The apex state as plain tuples, so the params stay JSON-ready (trajectory metadata).
-    apex_q: tuple[float, ...] = ()
-    apex_dq: tuple[float, ...] = ()
-    apex_source: str = ""
-    speed: float = 2.0  # m/s, the speed of the gait whose apex is the goal
-    horizon: float = 1.0  # s, T of (3.32)
-
-    def validate(self) -> AccelerationParams:
-        check_range("target_speed", self.speed, 0.0, 10.0, "m/s")
-        check_range("horizon", self.horizon, 0.05, 5.0, "s")
-        return self
-
-    @property
-    def apex(self) -> ApexState:
-        return ApexState(BIPED_COORDINATES, self.apex_q, self.apex_dq, self.apex_source)
+class AccelerationParams(ApexTaskParams):
+    """The apex (the goal), the speed of its gait and T (ApexTaskParams); nothing else."""
 
 
-class Acceleration:
+class Acceleration(ApexTask):
     name = "acceleration"
-    robot = "biped"
     Params = AccelerationParams
 
     def params(self, request: Any) -> AccelerationParams:
-        extras = task_extras(request, self.name, _EXTRA_KEYS)
-        if getattr(request, "turn_angle", 0.0) not in (0, 0.0):
-            raise InvalidRequest("turn_angle", f"{self.name} does not turn; allowed: 0")
+        extras = task_extras(request, self.name, APEX_EXTRA_KEYS)
+        reject_turn(request, self.name)
         apex = apex_from_extras(extras, self.name)
-        return AccelerationParams(
-            apex_q=apex.q, apex_dq=apex.dq, apex_source=apex.source,
-            speed=speed_of(request, 2.0),
-            horizon=extras.get("horizon", 1.0)).validate()
-
-    def prerequisites(self, request: Any) -> list:
-        return apex_prerequisites(request)
-
-    def horizon(self, params: AccelerationParams) -> float:
-        return params.horizon
+        return AccelerationParams.from_apex(apex, request, extras)
 
     def apply(self, problem: Any, params: AccelerationParams) -> None:
         rest = np.asarray(problem.robot.q_rest, dtype=float).copy()

@@ -20,7 +20,7 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 
@@ -135,6 +135,12 @@ def speed_of(request: Any, default: float) -> float:
     return float(v)
 
 
+def reject_turn(request: Any, task: str) -> None:
+    """InvalidRequest unless the request's turn_angle is 0 (a task that does not turn)."""
+    if getattr(request, "turn_angle", 0.0) not in (0, 0.0):
+        raise InvalidRequest("turn_angle", f"{task} does not turn; allowed: 0")
+
+
 # ----- boundary conditions through Problem's accessors --------------------------------------
 
 def fix_start_state(problem: Any, q: Sequence[float], dq: Sequence[float],
@@ -192,3 +198,51 @@ def apex_prerequisites(request: Any) -> list:
         return []
     return [steady_state_prerequisite(request, speed_of(request, 2.0),
                                       extras.get("horizon", 1.0))]
+
+
+# The extras every apex-based task accepts; a task appends its own.
+APEX_EXTRA_KEYS = ("horizon", "apex", "apex_from")
+
+
+@dataclass(frozen=True)
+class ApexTaskParams:
+    """The parameters of a task that starts or ends at the apex of a steady-state gait
+    (acceleration, deceleration, turn); a task's params subclass this and add their own."""
+
+    # The apex state as plain tuples, so the params stay JSON-ready (trajectory metadata).
+    apex_q: tuple[float, ...] = ()
+    apex_dq: tuple[float, ...] = ()
+    apex_source: str = ""
+    speed: float = 2.0  # m/s, the speed of the gait whose apex the task starts or ends at
+    horizon: float = 1.0  # s, T of (3.32)
+
+    @classmethod
+    def from_apex(cls, apex: ApexState, request: Any, extras: Mapping[str, Any],
+                  **own: Any) -> Self:
+        """Validated params from the apex, the request's speed, extras' horizon and the
+        task's ``own`` fields."""
+        return cls(apex_q=apex.q, apex_dq=apex.dq, apex_source=apex.source,
+                   speed=speed_of(request, 2.0), horizon=extras.get("horizon", 1.0),
+                   **own).validate()
+
+    def validate(self) -> Self:
+        check_range("target_speed", self.speed, 0.0, 10.0, "m/s")
+        check_range("horizon", self.horizon, 0.05, 5.0, "s")
+        return self
+
+    @property
+    def apex(self) -> ApexState:
+        return ApexState(BIPED_COORDINATES, self.apex_q, self.apex_dq, self.apex_source)
+
+
+class ApexTask:
+    """What the apex-based tasks' classes share: the robot, the steady-state prerequisite
+    and T from the params."""
+
+    robot = "biped"
+
+    def prerequisites(self, request: Any) -> list:
+        return apex_prerequisites(request)
+
+    def horizon(self, params: ApexTaskParams) -> float:
+        return params.horizon

@@ -15,66 +15,44 @@ from typing import Any
 
 import numpy as np
 
-from traj_gen.errors import InvalidRequest
 from traj_gen.tasks.apex import (
-    BIPED_COORDINATES,
-    ApexState,
+    APEX_EXTRA_KEYS,
+    ApexTask,
+    ApexTaskParams,
     apex_from_extras,
-    apex_prerequisites,
     check_range,
     constrain_end,
     fix_start_state,
-    speed_of,
+    reject_turn,
     state_gap,
     task_extras,
 )
 
-_EXTRA_KEYS = ("horizon", "apex", "apex_from", "x_max")
+_EXTRA_KEYS = (*APEX_EXTRA_KEYS, "x_max")
 
 
 @dataclass(frozen=True)
-class DecelerationParams:
-    # The apex state as plain tuples, so the params stay JSON-ready (trajectory metadata).
-    apex_q: tuple[float, ...] = ()
-    apex_dq: tuple[float, ...] = ()
-    apex_source: str = ""
-    speed: float = 2.0  # m/s, the speed of the gait whose apex is the start
-    horizon: float = 1.0  # s, T of (3.32)
+class DecelerationParams(ApexTaskParams):
+    """The apex (the start), the speed of its gait and T (ApexTaskParams), plus x's bound."""
+
     x_max: float | None = None  # m, upper bound of x (None: the robot's, 2 m)
 
     def validate(self) -> DecelerationParams:
-        check_range("target_speed", self.speed, 0.0, 10.0, "m/s")
-        check_range("horizon", self.horizon, 0.05, 5.0, "s")
+        super().validate()
         if self.x_max is not None:
             check_range("x_max", self.x_max, 0.1, 50.0, "m")
         return self
 
-    @property
-    def apex(self) -> ApexState:
-        return ApexState(BIPED_COORDINATES, self.apex_q, self.apex_dq, self.apex_source)
 
-
-class Deceleration:
+class Deceleration(ApexTask):
     name = "deceleration"
-    robot = "biped"
     Params = DecelerationParams
 
     def params(self, request: Any) -> DecelerationParams:
         extras = task_extras(request, self.name, _EXTRA_KEYS)
-        if getattr(request, "turn_angle", 0.0) not in (0, 0.0):
-            raise InvalidRequest("turn_angle", f"{self.name} does not turn; allowed: 0")
+        reject_turn(request, self.name)
         apex = apex_from_extras(extras, self.name)
-        return DecelerationParams(
-            apex_q=apex.q, apex_dq=apex.dq, apex_source=apex.source,
-            speed=speed_of(request, 2.0),
-            horizon=extras.get("horizon", 1.0),
-            x_max=extras.get("x_max")).validate()
-
-    def prerequisites(self, request: Any) -> list:
-        return apex_prerequisites(request)
-
-    def horizon(self, params: DecelerationParams) -> float:
-        return params.horizon
+        return DecelerationParams.from_apex(apex, request, extras, x_max=extras.get("x_max"))
 
     def apply(self, problem: Any, params: DecelerationParams) -> None:
         if params.x_max is not None:

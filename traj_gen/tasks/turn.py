@@ -33,46 +33,37 @@ import numpy as np
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.tasks.apex import (
-    BIPED_COORDINATES,
-    ApexState,
+    APEX_EXTRA_KEYS,
+    ApexTask,
+    ApexTaskParams,
     apex_from_extras,
-    apex_prerequisites,
     check_range,
     constrain_end,
     fix_start_state,
-    speed_of,
     state_gap,
     task_extras,
 )
 
-_EXTRA_KEYS = ("horizon", "apex", "apex_from", "final_velocity")
+_EXTRA_KEYS = (*APEX_EXTRA_KEYS, "final_velocity")
 FINAL_VELOCITY = ("rotated", "heading")
 TURN_LIMIT_DEG = 135.0
 
 
 @dataclass(frozen=True)
-class TurnParams:
-    # The apex state as plain tuples, so the params stay JSON-ready (trajectory metadata).
-    apex_q: tuple[float, ...] = ()
-    apex_dq: tuple[float, ...] = ()
-    apex_source: str = ""
+class TurnParams(ApexTaskParams):
+    """The apex (start and, turned, end), the gait's speed and T (ApexTaskParams), plus the
+    turn."""
+
     turn_deg: float = 45.0  # deg, positive = right turn (psi decreasing)
-    speed: float = 2.0  # m/s, the gait's speed
-    horizon: float = 1.0  # s
     final_velocity: str = "rotated"  # "rotated" (exact join) | "heading" (thesis (6.2) literal)
 
     def validate(self) -> TurnParams:
         check_range("turn_angle", self.turn_deg, -TURN_LIMIT_DEG, TURN_LIMIT_DEG, "deg")
-        check_range("target_speed", self.speed, 0.0, 10.0, "m/s")
-        check_range("horizon", self.horizon, 0.05, 5.0, "s")
+        super().validate()
         if self.final_velocity not in FINAL_VELOCITY:
             raise InvalidRequest("extras.final_velocity", f"allowed: {list(FINAL_VELOCITY)}, "
                                  f"got {self.final_velocity!r}")
         return self
-
-    @property
-    def apex(self) -> ApexState:
-        return ApexState(BIPED_COORDINATES, self.apex_q, self.apex_dq, self.apex_source)
 
     @property
     def delta(self) -> float:
@@ -91,25 +82,16 @@ class TurnParams:
         return c * vx - s * vy, s * vx + c * vy
 
 
-class Turn:
+class Turn(ApexTask):
     name = "turn"
-    robot = "biped"
     Params = TurnParams
 
     def params(self, request: Any) -> TurnParams:
         extras = task_extras(request, self.name, _EXTRA_KEYS)
         apex = apex_from_extras(extras, self.name)
-        return TurnParams(
-            apex_q=apex.q, apex_dq=apex.dq, apex_source=apex.source,
-            turn_deg=float(getattr(request, "turn_angle", 45.0)),
-            speed=speed_of(request, 2.0), horizon=extras.get("horizon", 1.0),
-            final_velocity=extras.get("final_velocity", "rotated")).validate()
-
-    def prerequisites(self, request: Any) -> list:
-        return apex_prerequisites(request)
-
-    def horizon(self, params: TurnParams) -> float:
-        return params.horizon
+        return TurnParams.from_apex(apex, request, extras,
+                                    turn_deg=float(getattr(request, "turn_angle", 45.0)),
+                                    final_velocity=extras.get("final_velocity", "rotated"))
 
     def apply(self, problem: Any, params: TurnParams) -> None:
         apex = params.apex
