@@ -1,9 +1,9 @@
 """Trajectory-level analysis: summarize, the PNG writers and the GIF, on a hand-made hop.
 
 The hop is a monopod with a straight vertical leg, so its foot is exactly 0.4 m below the base
-and moves with it: known contact, flight and slip times. Foot kinematics come from a stand-in
-robot built on the analysis skeleton (always available); the test at the end repeats the
-check with the model layer's load_robot("monopod") and skips only while that does not exist.
+and moves with it: known contact, flight and slip times. Foot kinematics and the drawn
+skeleton are the model layer's (load_robot); the skeleton tests check it is a jointed chain of
+the described links ending at the feet of the equations of motion.
 """
 
 from pathlib import Path
@@ -17,6 +17,7 @@ from traj_gen.analysis.animation import animate, frame_times
 from traj_gen.analysis.contact import trajectory_phases
 from traj_gen.analysis.kinematics import foot_kinematics, leg_length, skeleton
 from traj_gen.analysis.plots import plot_all
+from traj_gen.model import load_robot
 from traj_gen.model.description import load_description
 from traj_gen.trajectory import Trajectory
 
@@ -25,22 +26,9 @@ RADAU = np.array([(4 - np.sqrt(6)) / 10, (4 + np.sqrt(6)) / 10, 1.0])
 G = 9.81
 
 
-class SkeletonRobot:
-    """Monopod foot kinematics from the analysis skeleton; velocities by central differences."""
-
-    def __init__(self) -> None:
-        self.description = load_description(ROOT / "config" / "robots" / "monopod.yaml")
-        self.name = "monopod"
-        self.total_mass = self.description.total_mass
-        self.gravity = self.description.gravity
-        self.coordinates = self.description.coordinates
-
-    def foot_positions(self, q):
-        return skeleton(self.description, self.coordinates, q).feet.ravel()
-
-    def foot_velocities(self, q, dq, h=1e-6):
-        q, dq = np.asarray(q, float), np.asarray(dq, float)
-        return (self.foot_positions(q + h * dq) - self.foot_positions(q - h * dq)) / (2 * h)
+@pytest.fixture(scope="module")
+def monopod():
+    return load_robot("monopod")
 
 
 SLIDE = 0.3  # m/s: the foot slides forward with the base during stance
@@ -107,19 +95,51 @@ def within_1cm(t_stance: float, arc_end: float) -> float:
     return (span - np.sqrt(span**2 - 4 * 0.01 / (0.5 * G))) / 2
 
 
-def test_skeleton_rest_pose_feet_on_the_ground():
-    robot = SkeletonRobot()
-    q = np.asarray(robot.description.q_rest)
-    assert np.allclose(robot.foot_positions(q), [0.0, 0.0, 0.0], atol=1e-12)
-    assert leg_length(robot) == pytest.approx(0.4)
-    biped = load_description(ROOT / "config" / "robots" / "biped.yaml")
-    sk = skeleton(biped, biped.coordinates, np.asarray(biped.q_rest))
+def test_skeleton_rest_pose_feet_on_the_ground(monopod, biped):
+    sk = skeleton(monopod, monopod.q_rest)
+    assert np.allclose(sk.feet[0], [[0.0, 0.0, 0.0]], atol=1e-12)
+    assert leg_length(monopod) == pytest.approx(0.4)
+    sk = skeleton(biped, biped.q_rest)
     assert np.allclose(sk.feet[0], [[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]], atol=1e-12)
     assert sk.segments[0, 0, 1, 2] == pytest.approx(0.8)  # the body protrudes up from the hip
 
 
-def test_phases_of_the_hop():
-    traj, robot = hop(), SkeletonRobot()
+@pytest.mark.parametrize("name", ["monopod", "biped"])
+def test_skeleton_is_a_chain_of_the_described_links(name):
+    """Segments come from the model's link frames, feet from its foot_positions (separate
+    generated code): the links must have their lengths, join end to end, hang from the body
+    at the described offsets and end at the feet."""
+    robot = load_robot(name)
+    desc = robot.description
+    rng = np.random.default_rng(1)
+    q = robot.q_rest + rng.uniform(-0.5, 0.5, (5, robot.nq))
+    sk = skeleton(robot, q)
+    assert sk.names == robot.links
+    lengths = [lk.length for lk in desc.links]
+    assert np.allclose(np.linalg.norm(sk.segments[:, :, 1] - sk.segments[:, :, 0], axis=-1),
+                       lengths, atol=1e-12)
+    seg = {n: sk.segments[:, i] for i, n in enumerate(sk.names)}
+    base = q[:, :3]
+    body = np.array([robot.link_frames(qk)[0].rotation for qk in q])
+    # the base point: the centre of a centre-based body, the lower end of an end-based one
+    at_base = seg[desc.body.name].mean(axis=1) if desc.body_base_point == "center" \
+        else seg[desc.body.name][:, 0]
+    assert np.allclose(at_base, base, atol=1e-12)
+    if desc.hip_link is not None:
+        assert np.allclose(seg[desc.hip_link.name].mean(axis=1), base, atol=1e-12)
+    for f, leg in enumerate(desc.legs):
+        hip = base + body @ np.array([0.0, leg.lateral_offset, 0.0])
+        assert np.allclose(sk.hips[:, f], hip, atol=1e-12)
+        joint = hip
+        for ll in leg.links:
+            assert np.allclose(seg[ll.link.name][:, 0], joint, atol=1e-12), ll.link.name
+            joint = seg[ll.link.name][:, 1]
+        assert np.allclose(joint, sk.feet[:, f], atol=1e-12)
+    assert np.allclose(sk.feet, [robot.foot_positions(qk) for qk in q], atol=0)
+
+
+def test_phases_of_the_hop(monopod):
+    traj, robot = hop(), monopod
     kin = foot_kinematics(traj, robot)
     assert np.allclose(kin.tangential_speeds, SLIDE)
     t_a, t_b = stance_of(traj.node_times)
@@ -134,8 +154,8 @@ def test_phases_of_the_hop():
     assert phases.slip_share == pytest.approx((t_b - t_a) / (t_b - t_a + d_a + d_b), abs=1e-3)
 
 
-def test_summary_numbers():
-    traj, robot = hop(turn_deg=-30.0), SkeletonRobot()
+def test_summary_numbers(monopod):
+    traj, robot = hop(turn_deg=-30.0), monopod
     s = summarize(traj, robot)
     assert s["gait"] == "run"
     assert s["average_velocity"] == pytest.approx(SLIDE)
@@ -168,46 +188,5 @@ def _check_outputs(traj, robot, tmp_path):
         assert img.format == "GIF" and img.n_frames == expected
 
 
-def test_plots_and_animation_with_the_skeleton_robot(tmp_path):
-    _check_outputs(hop(turn_deg=-30.0), SkeletonRobot(), tmp_path)
-
-
-def _load_robot():
-    try:
-        from traj_gen.model import load_robot
-    except ImportError:
-        pytest.skip("waiting on the model layer: traj_gen.model.load_robot does not exist yet")
-    return load_robot("monopod")
-
-
-def test_model_feet_match_the_skeleton_and_outputs_are_written(tmp_path):
-    robot = _load_robot()
-    traj = hop(turn_deg=-30.0)
-    model = foot_kinematics(traj, robot)
-    stand_in = foot_kinematics(traj, SkeletonRobot())
-    assert np.allclose(model.positions, stand_in.positions, atol=1e-9)
-    assert np.allclose(model.velocities, stand_in.velocities, atol=1e-6)
-    # The drawn segments are the model's links: their midpoints are the link COMs.
-    q = traj.q[::15]
-    sk = skeleton(robot.description, traj.coordinates, q)
-    for k, qk in enumerate(q):
-        frames = robot.link_frames(qk)
-        assert [f.name for f in frames] == list(sk.names)
-        coms = np.array([f.position for f in frames])
-        assert np.allclose(sk.segments[k].mean(axis=1), coms, atol=1e-9)
-    _check_outputs(traj, robot, tmp_path)
-
-
-def test_biped_skeleton_matches_the_model():
-    try:
-        from traj_gen.model import load_robot
-    except ImportError:
-        pytest.skip("waiting on the model layer: traj_gen.model.load_robot does not exist yet")
-    robot = load_robot("biped")
-    rng = np.random.default_rng(1)
-    for _ in range(5):
-        q = np.asarray(robot.q_rest) + rng.uniform(-0.5, 0.5, robot.nq)
-        sk = skeleton(robot.description, robot.coordinates, q)
-        assert np.allclose(sk.feet[0], robot.foot_positions(q), atol=1e-9)
-        coms = np.array([f.position for f in robot.link_frames(q)])
-        assert np.allclose(sk.segments[0].mean(axis=1), coms, atol=1e-9)
+def test_plots_and_animation_are_written(tmp_path, monopod):
+    _check_outputs(hop(turn_deg=-30.0), monopod, tmp_path)

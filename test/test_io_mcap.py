@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from test_io_fixtures import fake_hop
+from test_io_fixtures import RADAU, fake_hop
 
 from traj_gen.io import messages
 from traj_gen.io.library import Library, trajectory_id
@@ -18,8 +20,9 @@ from traj_gen.io.mcap_io import (
     write_records,
     write_trajectory,
 )
-from traj_gen.io.robot_frames import RobotFrames, description
 from traj_gen.io.schemas import SEPARATOR, msg_definition
+from traj_gen.model import load_robot
+from traj_gen.trajectory import Trajectory
 
 STAMP = 1_700_000_000_123_456_789
 
@@ -120,46 +123,95 @@ def test_topics_and_timing(tmp_path):
     assert '<joint name="hip" type="revolute">' in urdf and '<link name="shank">' in urdf
 
 
-def test_frames_put_the_foot_on_the_ground_at_rest():
-    frames = RobotFrames(description("monopod"))
-    q = np.radians([0, 0, 0, 0, 90, 0, 90, 90])
-    q[2] = 0.4
-    assert np.allclose(frames.foot_positions(q), [[0.0, 0.0, 0.0]], atol=1e-12)
-    traj = fake_hop()
-    k = 20  # in flight: the foot rises with the body
-    v = frames.foot_velocities(traj.q[k], traj.dq[k])
-    h = 1e-7
-    fd = (frames.foot_positions(traj.q[k] + h * traj.dq[k]) - frames.foot_positions(traj.q[k]))
-    assert np.allclose(v, fd / h, atol=1e-5)
+def _random_trajectory(robot, seed: int, nodes: int = 3) -> Trajectory:
+    """States scattered around the rest pose; forces and flags random (only shapes matter)."""
+    rng = np.random.default_rng(seed)
+    h = 0.03
+    node_times = np.arange(nodes + 1) * h
+    t = np.concatenate([[0.0], (node_times[:-1, None] + RADAU[None, :] * h).ravel()])
+    m, nf = len(t), robot.n_feet
+    return Trajectory(
+        robot=robot.name, task="test", coordinates=robot.coordinates, joints=robot.joints,
+        feet=robot.feet, t=t, q=robot.q_rest + rng.normal(scale=0.4, size=(m, robot.nq)),
+        dq=rng.normal(size=(m, robot.nq)), ddq=rng.normal(size=(m, robot.nq)),
+        node_times=node_times, tau=rng.normal(size=(nodes, robot.n_joints)),
+        grf=rng.normal(scale=10.0, size=(nodes, nf, 3)), in_contact=np.ones((nodes, nf), bool),
+        slipping=np.zeros((nodes, nf), bool), request={"mu": 0.7})
+
+
+def _xyz(element, key: str = "xyz") -> np.ndarray:
+    return np.array([float(v) for v in element.get(key).split()])
+
+
+def _matrix(quat: dict) -> np.ndarray:
+    x, y, z, w = (quat[k] for k in "xyzw")
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues: rotation by ``angle`` about the unit ``axis``."""
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
 
 
 @pytest.mark.parametrize("name", ["monopod", "biped"])
-def test_frames_match_the_model_kinematics(name):
-    model = pytest.importorskip("traj_gen.model")
-    if not hasattr(model, "load_robot"):
-        pytest.skip("traj_gen.model.load_robot has not landed")
-    robot = model.load_robot(name)
-    frames = RobotFrames(description(name))
-    legs = {ll.link.name: ll.link for leg in frames.desc.legs for ll in leg.links}
-    rng = np.random.default_rng(1)
-    for _ in range(3):
-        q_rest = np.array(frames.desc.q_rest, float)
-        q = q_rest + rng.normal(scale=0.3, size=q_rest.shape)
-        dq = rng.normal(size=q.shape)
-        ours = frames.foot_positions(q)
-        assert np.allclose(ours, np.asarray(robot.foot_positions(q), float).reshape(ours.shape),
-                           atol=1e-9)
-        assert np.allclose(frames.foot_velocities(q, dq), np.asarray(
-            robot.foot_velocities(q, dq), float).reshape(ours.shape), atol=1e-6)
-        poses = frames.world_poses(q)
+def test_published_tf_through_the_urdf_is_the_model_kinematics(name):
+    """Do what rviz does -- chain /tf through /robot_description's joints -- and compare the
+    world poses with the model's link COMs and feet (the equations of motion's kinematics).
+    Catches a wrong URDF joint or inertial origin, joint axis, joint angle or base pose."""
+    robot = load_robot(name)
+    traj = _random_trajectory(robot, seed=1)
+    recs = messages.trajectory_records(traj, STAMP)
+    urdf = ET.fromstring(next(r for r in recs if r.topic == "/robot_description")
+                         .message["data"])
+    joint_of = {j.find("child").get("link"): j for j in urdf.iter("joint")}
+    com_in_link = {lk.get("name"): _xyz(lk.find("inertial/origin")) for lk in urdf.iter("link")
+                   if lk.find("inertial") is not None}
+    jt = next(r for r in recs if r.topic == "/planner/joint_trajectory").message
+    column = {n: i for i, n in enumerate(jt["joint_names"])}
+    tfs = [r for r in recs if r.topic == "/tf"]
+    assert len(tfs) == len(traj.t)
+    poses_at: dict[int, dict] = {}
+    for k, rec in enumerate(tfs):
+        poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for tf in rec.message["transforms"]:
+            parent, child = tf["header"]["frame_id"], tf["child_frame_id"]
+            trans = np.array([tf["transform"]["translation"][a] for a in "xyz"])
+            rot = _matrix(tf["transform"]["rotation"])
+            if parent == "world":
+                poses[child] = (trans, rot)
+                continue
+            joint = joint_of[child]
+            assert joint.find("parent").get("link") == parent
+            np.testing.assert_allclose(trans, _xyz(joint.find("origin")), atol=1e-9)
+            if joint.get("type") == "revolute":  # by the published joint angle
+                angle = jt["points"][k]["positions"][column[joint.get("name")]]
+                np.testing.assert_allclose(rot, _about(_xyz(joint.find("axis")), angle),
+                                           atol=1e-9)
+            else:
+                np.testing.assert_allclose(rot, np.eye(3), atol=1e-12)
+            p_pos, p_rot = poses[parent]
+            poses[child] = (p_pos + p_rot @ trans, p_rot @ rot)
+        q = traj.q[k]
+        assert set(poses) == set(robot.links) | set(robot.feet)
         for link in robot.link_frames(q):
             pos, rot = poses[link.name]
-            assert np.allclose(rot, link.rotation, atol=1e-9), link.name
-            if link.name in legs:  # the leg link frame sits at its proximal joint
-                pos = pos + rot @ np.array([legs[link.name].length / 2, 0.0, 0.0])
-            elif frames.desc.body_base_point == "end" and link.name == frames.base:
-                pos = pos + rot @ np.array([-frames.desc.body.length / 2, 0.0, 0.0])
-            assert np.allclose(pos, link.position, atol=1e-9), link.name
+            np.testing.assert_allclose(rot, link.rotation, atol=1e-9, err_msg=link.name)
+            np.testing.assert_allclose(pos + rot @ com_in_link[link.name], link.position,
+                                       atol=1e-9, err_msg=link.name)
+        np.testing.assert_allclose([poses[f][0] for f in robot.feet], robot.foot_positions(q),
+                                   atol=1e-9)
+        poses_at[rec.log_time] = poses
+    # A wrench is in its foot's TF frame: turned back to the world it is the node's GRF.
+    for n in range(traj.n_nodes):
+        for f, foot in enumerate(robot.feet):
+            rec = next(r for r in recs if r.topic == f"/planner/wrench/{foot}"
+                       and r.log_time == STAMP + round(traj.node_times[n] * 1e9))
+            local = np.array([rec.message["wrench"]["force"][a] for a in "xyz"])
+            rot = poses_at[rec.log_time][foot][1]
+            np.testing.assert_allclose(rot @ local, traj.grf[n, f], atol=1e-9)
 
 
 def test_a_crash_while_writing_leaves_no_file(tmp_path):

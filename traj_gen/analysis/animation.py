@@ -9,14 +9,17 @@ written with matplotlib's PillowWriter (no ffmpeg needed).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.animation import PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from traj_gen.analysis.kinematics import body_weight, description, skeleton
+from traj_gen.analysis.kinematics import body_weight, skeleton
+
+if TYPE_CHECKING:
+    from traj_gen.model.robot import Robot
 
 DEFAULT_MAX_FRAMES = 150  # keeps a GIF small (~1-3 MB) and quick to write (~10 s)
 DEFAULT_FPS = 20
@@ -38,12 +41,13 @@ def _interp_rows(t: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.ndarra
     return np.stack([np.interp(at, t, values[:, j]) for j in range(values.shape[1])], axis=1)
 
 
-def animate(traj: Any, robot: Any, path: str | Path, *, max_frames: int = DEFAULT_MAX_FRAMES,
+def animate(traj: Any, robot: Robot, path: str | Path, *, max_frames: int = DEFAULT_MAX_FRAMES,
             fps: float = DEFAULT_FPS, slowdown: float = DEFAULT_SLOWDOWN,
             dpi: int = 80) -> Path:
     """Write a GIF of ``traj`` to ``path`` and return it.
 
-    The number of frames is len(frame_times(...)); GRF arrows start at each foot and are
+    ``robot`` is the model (``load_robot``): its link frames place the drawn links. The
+    number of frames is len(frame_times(...)); GRF arrows start at each foot and are
     GRF_SCALE m long per body weight.
     """
     path = Path(path)
@@ -51,7 +55,7 @@ def animate(traj: Any, robot: Any, path: str | Path, *, max_frames: int = DEFAUL
     times = frame_times(float(traj.t[0]), float(traj.t[-1]), max_frames=max_frames, fps=fps,
                         slowdown=slowdown)
     q = _interp_rows(traj.t, traj.q, times)
-    skel = skeleton(description(robot, traj.robot), tuple(traj.coordinates), q)
+    skel = skeleton(robot, q)
     node = np.clip(np.searchsorted(traj.node_times, times, side="right") - 1, 0,
                    traj.n_nodes - 1)
     arrows = traj.grf[node] * (GRF_SCALE / body_weight(robot))  # (frames, F, 3) m

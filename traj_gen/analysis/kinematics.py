@@ -6,19 +6,22 @@ Foot positions and velocities come from the model layer's numpy functions
 The ground is the plane z = 0, so a foot's height is its z and its tangential speed is the
 norm of its horizontal velocity.
 
-The skeleton (segment end points of every link, for drawing) is computed here from the robot
-description with the conventions of docs/model.md: the base point p = (x, y, z), body
-orientation Rz(psi) Rx(phi) Ry(theta), every link's axis its local x (pointing down at pitch
-90 deg), leg links at absolute pitches, hips at the body's lateral offsets.
+The skeleton (segment end points of every link, for drawing) is the model's kinematics too:
+each link's cylinder axis placed by ``Robot.link_frames`` (COM and rotation), feet from
+``foot_positions``. Only the link lengths and which axis is a cylinder's come from the
+description.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # the model imports SymPy; analysis only needs the robot object it is given
+    from traj_gen.model.robot import Robot
 
 _CONFIG_ROBOTS = Path(__file__).resolve().parents[2] / "config" / "robots"
 
@@ -105,60 +108,44 @@ def leg_length(robot: Any) -> float:
 
 # ----- skeleton for drawing -----
 
-def _rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def _rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
 @dataclass(frozen=True)
 class Skeleton:
     """Segments to draw: names and, per sample, their end points (M, n_segments, 2, 3) m."""
 
     names: tuple[str, ...]
     segments: np.ndarray
-    feet: np.ndarray  # (M, F, 3) m: the last point of every leg
+    feet: np.ndarray  # (M, F, 3) m: the model's foot positions
     hips: np.ndarray  # (M, F, 3) m: where each leg joins the body
 
 
-def skeleton(desc: Any, coordinates: tuple[str, ...], q: np.ndarray) -> Skeleton:
-    """End points of the body, hip link and every leg link at every sample of q (M, nq)."""
+def skeleton(robot: Robot, q: np.ndarray) -> Skeleton:
+    """End points of the body, hip link and every leg link at every sample of q (M, nq).
+
+    Drawn from the model's own kinematics: each link is its cylinder axis (local x; the hip
+    link's local y) through the COM of ``robot.link_frames``, and the feet are
+    ``robot.foot_positions``. Segments run from local -length/2 to +length/2, so a leg link
+    runs proximal -> distal, except an end-based body, which runs from its base point up.
+    q is in the order of ``robot.coordinates``.
+    """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    idx = {c: i for i, c in enumerate(coordinates)}
-    x_hat = np.array([1.0, 0.0, 0.0])
-    names = [desc.body.name] + ([desc.hip_link.name] if desc.hip_link is not None else [])
-    names += [ll.link.name for leg in desc.legs for ll in leg.links]
+    desc = robot.description
+    specs = desc.links
+    names = tuple(robot.links)
+    axes = [np.array([0.0, 1.0, 0.0]) if spec is desc.hip_link else np.array([1.0, 0.0, 0.0])
+            for spec in specs]
+    # Kept from the description-based drawing: an end-based body starts at its base point.
+    body_from_base = desc.body_base_point == "end"
+    first = [names.index(leg.links[0].link.name) for leg in desc.legs]  # proximal links
     segs = np.zeros((len(q), len(names), 2, 3))
     feet = np.zeros((len(q), len(desc.legs), 3))
-    hips = np.zeros_like(feet)
     for k, qk in enumerate(q):
-        p0 = qk[[idx["x"], idx["y"], idx["z"]]]
-        rzx = _rot_z(qk[idx["psi"]]) @ _rot_x(qk[idx["phi"]])
-        body = rzx @ _rot_y(qk[idx["theta"]])
-        axis = body @ x_hat * desc.body.length
-        if desc.body_base_point == "center":
-            rows = [(p0 - axis / 2, p0 + axis / 2)]
-        else:  # the body protrudes upward from its lower end at the base point
-            rows = [(p0, p0 - axis)]
-        if desc.hip_link is not None:
-            half = body @ np.array([0.0, desc.hip_link.length / 2, 0.0])
-            rows.append((p0 - half, p0 + half))
-        for f, leg in enumerate(desc.legs):
-            joint = p0 + body @ np.array([0.0, leg.lateral_offset, 0.0])
-            hips[k, f] = joint
-            for ll in leg.links:
-                end = joint + rzx @ _rot_y(qk[idx[ll.coordinate]]) @ x_hat * ll.link.length
-                rows.append((joint, end))
-                joint = end
-            feet[k, f] = joint
-        segs[k] = np.array(rows)
-    return Skeleton(tuple(names), segs, feet, hips)
+        for s_idx, (frame, spec, axis) in enumerate(zip(robot.link_frames(qk), specs, axes,
+                                                        strict=True)):
+            half = frame.rotation @ axis * (spec.length / 2)
+            ends = (frame.position - half, frame.position + half)
+            if s_idx == 0 and body_from_base:
+                ends = ends[::-1]
+            segs[k, s_idx] = ends
+        feet[k] = robot.foot_positions(qk)
+    hips = segs[:, first, 0].copy()
+    return Skeleton(names, segs, feet, hips)

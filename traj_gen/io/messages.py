@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from traj_gen.io.robot_frames import WORLD_FRAME, RobotFrames, description, quaternion
+from traj_gen.io.robot_frames import WORLD_FRAME, RobotFrames, quaternion
+from traj_gen.model import load_robot
 from traj_gen.trajectory import StageStats, Trajectory
 
 DATA_FORMAT = "traj_gen.trajectory/1"
@@ -295,8 +296,14 @@ _FOOT_COLORS = [(0.1, 0.5, 1.0), (1.0, 0.3, 0.2), (0.2, 0.8, 0.3), (0.8, 0.3, 0.
 def trajectory_records(traj: Trajectory, stamp_ns: int, namespace: str = "/planner",
                        trajectory_id: str = "", wall_time: float | None = None,
                        frames: RobotFrames | None = None) -> list[Record]:
-    """Every message of a solution, in log-time order (ties keep topic order)."""
-    frames = frames or RobotFrames(description(traj.robot))
+    """Every message of a solution, in log-time order (ties keep topic order).
+
+    Poses, foot positions and velocities are the model's (``frames.robot``); without
+    ``frames`` the model of ``traj.robot`` is loaded (a cached load takes milliseconds).
+    """
+    if frames is None:
+        frames = RobotFrames(load_robot(traj.robot))
+    robot = frames.robot
     t0 = float(traj.t[0])
 
     def at(t: float) -> int:
@@ -350,7 +357,7 @@ def trajectory_records(traj: Trajectory, stamp_ns: int, namespace: str = "/plann
         traj, trajectory_id=trajectory_id, stamp_ns=int(stamp_ns), namespace=namespace)}))
 
     # Foot paths over every sample.
-    foot_pos = np.array([frames.foot_positions(q) for q in traj.q])  # (M, nf, 3)
+    foot_pos = np.array([robot.foot_positions(q) for q in traj.q])  # (M, nf, 3)
     paths = []
     for f, _foot in enumerate(traj.feet):
         r, g, b = _FOOT_COLORS[f % len(_FOOT_COLORS)]
@@ -365,24 +372,23 @@ def trajectory_records(traj: Trajectory, stamp_ns: int, namespace: str = "/plann
     mu = float(request.get("mu") or 0.0) or 0.5
     pyramid = str(request.get("friction") or "") == "pyramid"
     cone = _cone_points(mu, pyramid)
-    weight = 9.81 * max(float(frames.desc.total_mass), 1e-9)
+    weight = 9.81 * max(float(robot.total_mass), 1e-9)
     starts = traj.node_start_samples
     for n in range(traj.n_nodes):
         k = int(starts[n])
         tn = at(traj.node_times[n])
         q, dq = traj.q[k], traj.dq[k]
-        pos, vel = frames.foot_positions(q), frames.foot_velocities(q, dq)
-        poses = frames.world_poses(q)
+        pos, vel = robot.foot_positions(q), robot.foot_velocities(q, dq)
+        foot_rot = frames.foot_rotations(q)
         contacts, markers = [], []
         for f, foot in enumerate(traj.feet):
             force = traj.grf[n, f].astype(float)
             contacts.append({"foot": foot, "force": _vec(force), "position": _vec(pos[f]),
                              "velocity": _vec(vel[f]), "in_contact": bool(traj.in_contact[n, f]),
                              "slipping": bool(traj.slipping[n, f])})
-            rot = poses[foot][1]
             records.append(rec(WRENCH_PREFIX + foot, tn, {
                 "header": _header(tn, foot),
-                "wrench": {"force": _vec(rot.T @ force), "torque": _vec((0.0, 0.0, 0.0))}}))
+                "wrench": {"force": _vec(foot_rot[f].T @ force), "torque": _vec((0.0, 0.0, 0.0))}}))
             touching = bool(traj.in_contact[n, f])
             slip = bool(traj.slipping[n, f])
             pose = {"position": _vec(pos[f]), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0,
@@ -422,15 +428,18 @@ def trajectory_records(traj: Trajectory, stamp_ns: int, namespace: str = "/plann
 
 def _base_angular(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, ci: dict[str, int]
                   ) -> tuple[np.ndarray, np.ndarray]:
-    """World-frame angular velocity and acceleration of R = Rz(psi) Rx(phi) Ry(theta)."""
-    from traj_gen.io.robot_frames import rot_x, rot_z
+    """World-frame angular velocity and acceleration of R = Rz(psi) Rx(phi) Ry(theta).
 
+    The Euler-rate axes in closed form; the model has no angular-velocity function, and the
+    base rotation itself is the model's (RobotFrames.base_rotation).
+    """
     phi, psi = q[ci["phi"]], q[ci["psi"]]
     dphi, dtheta, dpsi = dq[ci["phi"]], dq[ci["theta"]], dq[ci["psi"]]
     ddphi, ddtheta, ddpsi = ddq[ci["phi"]], ddq[ci["theta"]], ddq[ci["psi"]]
     ez = np.array([0.0, 0.0, 1.0])
-    ex = rot_z(psi) @ np.array([1.0, 0.0, 0.0])  # roll axis in the world
-    ey = rot_z(psi) @ rot_x(phi) @ np.array([0.0, 1.0, 0.0])  # pitch axis in the world
+    ex = np.array([np.cos(psi), np.sin(psi), 0.0])  # roll axis in the world: Rz(psi) x
+    ey = np.array([-np.sin(psi) * np.cos(phi), np.cos(psi) * np.cos(phi),
+                   np.sin(phi)])  # pitch axis in the world: Rz(psi) Rx(phi) y
     omega = ez * dpsi + ex * dphi + ey * dtheta
     dex = np.cross(ez * dpsi, ex)
     dey = np.cross(ez * dpsi + ex * dphi, ey)

@@ -1,4 +1,4 @@
-"""Numeric frames of a robot description: the TF tree, forward kinematics and URDF text.
+"""The TF tree and URDF of a robot, posed by the model's own kinematics.
 
 Frames (all right-handed, SI):
 
@@ -13,43 +13,27 @@ Frames (all right-handed, SI):
 * every foot frame (named after the foot): the distal end of the leg's last link, with that
   link's rotation.
 
-This is the same geometry as traj_gen.model.derivation (test_io_frames cross-checks the foot
-positions against the model), computed from the description alone so that exporting a
-trajectory never needs the symbolic derivation.
+There is one numeric kinematics, the model's (``Robot.link_frames``, ``foot_positions``,
+``foot_velocities``: the code the equations of motion are built from). Everything posed in
+the world here (the base, the feet) is read from it. What this module adds is the URDF's
+parametrisation of the same tree: fixed joint origins taken from the description and
+revolute joints about local y driven by the model's joint map ``S q`` -- exactly what a TF
+consumer composes with the URDF. test_io_mcap composes the published tree and the URDF text
+back into world poses and checks them against the model's link COMs and feet.
 """
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from traj_gen.errors import InvalidRequest
-from traj_gen.model.description import (
-    BODY_PITCH,
-    RobotDescription,
-    load_description,
-)
+from traj_gen.model.description import LinkSpec, RobotDescription, load_description
+from traj_gen.model.robot import Robot, resolve_robot_file
 
 WORLD_FRAME = "world"
-
-
-def rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def quaternion(rotation: np.ndarray) -> tuple[float, float, float, float]:
@@ -79,23 +63,19 @@ def quaternion(rotation: np.ndarray) -> tuple[float, float, float, float]:
     return float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])
 
 
-def robot_file(name: str) -> Path:
-    """The yaml file of a robot given by name (config/robots/<name>.yaml) or by path."""
-    path = Path(name)
-    if path.suffix in (".yaml", ".yml") and path.is_file():
-        return path
-    here = Path(__file__).resolve().parents[2] / "config" / "robots" / f"{name}.yaml"
-    share = Path(sys.prefix) / "share" / "traj_gen" / "config" / "robots" / f"{name}.yaml"
-    candidates = [here, share]
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate
-    known = sorted(p.stem for p in here.parent.glob("*.yaml"))
-    raise InvalidRequest("robot", f"unknown robot {name!r}; known: {known} or a path to a yaml")
-
-
 def description(name: str) -> RobotDescription:
-    return load_description(robot_file(name))
+    """The description of a robot given by name (config/robots/<name>.yaml) or yaml path."""
+    return load_description(resolve_robot_file(name))
+
+
+def _revolute_y(angle: float) -> np.ndarray:
+    """The rotation of a URDF revolute joint with axis (0 1 0) at ``angle``.
+
+    This is the URDF's joint semantics (what a TF consumer applies to the joint's state), not
+    a second forward kinematics: world poses are the model's.
+    """
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 @dataclass(frozen=True)
@@ -107,145 +87,131 @@ class Frame:
 
 
 class RobotFrames:
-    """The kinematic tree of one robot description, evaluated numerically."""
+    """The TF tree of a model robot: fixed joint origins, joint angles and world poses."""
 
-    def __init__(self, desc: RobotDescription) -> None:
-        self.desc = desc
-        self.coordinates = desc.coordinates
-        self._idx = {c: i for i, c in enumerate(self.coordinates)}
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.desc = desc = robot.description
+        self.coordinates = robot.coordinates
         self.base = desc.body.name
-        frames: list[Frame] = []
-        self._pitch_of: dict[str, tuple[str, str]] = {}  # frame -> (parent pitch, own pitch)
-        if desc.hip_link is not None:
-            frames.append(Frame(desc.hip_link.name, self.base, "", (0.0, 0.0, 0.0)))
-        for leg in desc.legs:
-            parent, offset = self.base, (0.0, float(leg.lateral_offset), 0.0)
-            parent_pitch = BODY_PITCH
-            for ll in leg.links:
-                frames.append(Frame(ll.link.name, parent, ll.joint.name, offset))
-                self._pitch_of[ll.link.name] = (parent_pitch, ll.coordinate)
-                parent, offset, parent_pitch = ll.link.name, (ll.link.length, 0.0, 0.0), \
-                    ll.coordinate
-            frames.append(Frame(leg.foot, parent, "", offset))
-        self.frames = tuple(frames)
-        self.joint_coordinates = {
-            j.name: (j.parent_coordinate, j.child_coordinate) for j in desc.joints
-        }
+        self.frames = tuple(tree(desc))
+        # Joint angle = the model's S row @ q (S = B^T: the joint torque map, transposed).
+        self._joint_rows = dict(zip(robot.joints, robot.joint_relative_rates_matrix,
+                                    strict=True))
+        links = robot.links
+        self._body_index = links.index(self.base)
+        # A foot frame carries its leg's last link's rotation.
+        self._foot_link_index = [links.index(leg.links[-1].link.name) for leg in desc.legs]
 
     # ----- per configuration -----
 
-    def base_rotation(self, q: np.ndarray) -> np.ndarray:
-        i = self._idx
-        return rot_z(q[i["psi"]]) @ rot_x(q[i["phi"]]) @ rot_y(q[i[BODY_PITCH]])
-
-    def joint_positions(self, q: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
-        """Relative joint angles child - parent, rad, for joints ``names``."""
-        return np.array([q[self._idx[c]] - q[self._idx[p]]
-                         for p, c in (self.joint_coordinates[n] for n in names)])
+    def base_rotation(self, q: ArrayLike) -> np.ndarray:
+        """R_body (3, 3), body frame -> world, from the model's link frames."""
+        return self.robot.link_frames(q)[self._body_index].rotation
 
     def joint_matrix(self, names: tuple[str, ...]) -> np.ndarray:
-        """(n_joints, nq) matrix S with joint angle = S q (so rates are S dq)."""
-        s = np.zeros((len(names), len(self.coordinates)))
-        for row, name in enumerate(names):
-            p, c = self.joint_coordinates[name]
-            s[row, self._idx[c]] += 1.0
-            s[row, self._idx[p]] -= 1.0
-        return s
+        """(n_joints, nq) matrix S with joint angle = S q (so rates are S dq), rows by name."""
+        return np.array([self._joint_rows[n] for n in names], dtype=float).reshape(
+            len(names), len(self.coordinates))
 
-    def local_transforms(self, q: np.ndarray) -> list[tuple[Frame, np.ndarray, np.ndarray]]:
+    def local_transforms(self, q: ArrayLike) -> list[tuple[Frame, np.ndarray, np.ndarray]]:
         """(frame, translation in parent, rotation relative to parent) for every frame."""
+        q = np.asarray(q, dtype=float)
         out = []
         for frame in self.frames:
-            pitches = self._pitch_of.get(frame.name)
-            if pitches is None:
-                rot = np.eye(3)
+            if frame.joint:
+                rot = _revolute_y(float(self._joint_rows[frame.joint] @ q))
             else:
-                rot = rot_y(q[self._idx[pitches[1]]] - q[self._idx[pitches[0]]])
+                rot = np.eye(3)
             out.append((frame, np.array(frame.translation), rot))
         return out
 
-    def world_poses(self, q: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """frame -> (position, rotation) in the world frame, base frame included."""
-        i = self._idx
-        poses = {self.base: (np.array([q[i["x"]], q[i["y"]], q[i["z"]]]),
-                             self.base_rotation(q))}
-        for frame, trans, rot in self.local_transforms(q):
-            p_pos, p_rot = poses[frame.parent]
-            poses[frame.name] = (p_pos + p_rot @ trans, p_rot @ rot)
-        return poses
-
-    def foot_positions(self, q: np.ndarray) -> np.ndarray:
-        """(n_feet, 3) world-frame foot positions, m."""
-        poses = self.world_poses(q)
-        return np.array([poses[f][0] for f in self.desc.feet])
-
-    def foot_velocities(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """(n_feet, 3) world-frame foot velocities, m/s (central difference along dq)."""
-        q, dq = np.asarray(q, float), np.asarray(dq, float)
-        scale = max(1.0, float(np.max(np.abs(dq))))
-        h = 1e-6 / scale
-        return (self.foot_positions(q + h * dq) - self.foot_positions(q - h * dq)) / (2 * h)
-
-    # ----- URDF -----
+    def foot_rotations(self, q: ArrayLike) -> np.ndarray:
+        """(n_feet, 3, 3) foot frame -> world: the last link of each leg, from the model."""
+        links = self.robot.link_frames(q)
+        return np.array([links[i].rotation for i in self._foot_link_index])
 
     def urdf(self) -> str:
-        """URDF text: cylinder links with their inertias, revolute pitch joints about y."""
-        d = self.desc
-        lines = [f'<?xml version="1.0"?>\n<robot name={quoteattr(d.name)}>']
+        """URDF text of the robot (see ``urdf``)."""
+        return urdf(self.desc)
 
-        def link(name: str, mass: float, length: float, radius: float, center: tuple,
-                 axis: str, inertia: tuple[float, float, float]) -> None:
-            rpy = {"x": "0 1.5707963267948966 0", "y": "-1.5707963267948966 0 0"}[axis]
-            xyz = " ".join(f"{v:.9g}" for v in center)
-            ixx, iyy, izz = inertia
+
+def tree(desc: RobotDescription) -> list[Frame]:
+    """The frames below the base, parents first: fixed joint origins from the description."""
+    frames: list[Frame] = []
+    if desc.hip_link is not None:
+        frames.append(Frame(desc.hip_link.name, desc.body.name, "", (0.0, 0.0, 0.0)))
+    for leg in desc.legs:
+        parent, offset = desc.body.name, (0.0, float(leg.lateral_offset), 0.0)
+        for ll in leg.links:
+            frames.append(Frame(ll.link.name, parent, ll.joint.name, offset))
+            parent, offset = ll.link.name, (ll.link.length, 0.0, 0.0)
+        frames.append(Frame(leg.foot, parent, "", offset))
+    return frames
+
+
+def urdf(d: RobotDescription) -> str:
+    """URDF text: cylinder links with their inertias, revolute pitch joints about y.
+
+    From the description alone (publishing /robot_description needs no derivation). The joint
+    origins are those of ``tree``; the link origins sit at the proximal joints, so a link's
+    COM is its inertial origin (test_io_mcap checks both against the model).
+    """
+    lines = [f'<?xml version="1.0"?>\n<robot name={quoteattr(d.name)}>']
+
+    def link(name: str, mass: float, length: float, radius: float, center: tuple,
+             axis: str, inertia: tuple[float, float, float]) -> None:
+        rpy = {"x": "0 1.5707963267948966 0", "y": "-1.5707963267948966 0 0"}[axis]
+        xyz = " ".join(f"{v:.9g}" for v in center)
+        ixx, iyy, izz = inertia
+        lines.append(
+            f"  <link name={quoteattr(name)}>\n"
+            f'    <inertial><origin xyz="{xyz}" rpy="0 0 0"/><mass value="{mass:.9g}"/>'
+            f'<inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" '
+            f'izz="{izz:.9g}"/></inertial>\n'
+            f'    <visual><origin xyz="{xyz}" rpy="{rpy}"/><geometry>'
+            f'<cylinder radius="{radius:.9g}" length="{length:.9g}"/></geometry>'
+            f'<material name="grey"><color rgba="0.6 0.6 0.65 1"/></material></visual>\n'
+            f'    <collision><origin xyz="{xyz}" rpy="{rpy}"/><geometry>'
+            f'<cylinder radius="{radius:.9g}" length="{length:.9g}"/></geometry>'
+            f"</collision>\n  </link>"
+        )
+
+    def along(spec: LinkSpec, axis: str) -> tuple[float, float, float]:
+        a, t = spec.axial_inertia, spec.transverse_inertia
+        return (a, t, t) if axis == "x" else (t, a, t)
+
+    body = d.body
+    center = (0.0, 0.0, 0.0) if d.body_base_point == "center" else (-body.length / 2, 0, 0)
+    link(body.name, body.mass, body.length, body.radius, center, "x", along(body, "x"))
+    links = {ll.link.name: ll for leg in d.legs for ll in leg.links}
+    for frame in tree(d):
+        if d.hip_link is not None and frame.name == d.hip_link.name:
+            hip = d.hip_link
+            link(hip.name, hip.mass, hip.length, hip.radius, (0, 0, 0), "y", along(hip, "y"))
+        elif frame.name in links:
+            spec = links[frame.name].link
+            link(spec.name, spec.mass, spec.length, spec.radius, (spec.length / 2, 0, 0),
+                 "x", along(spec, "x"))
+        else:  # a foot: a massless point frame
+            lines.append(f"  <link name={quoteattr(frame.name)}/>")
+        xyz = " ".join(f"{v:.9g}" for v in frame.translation)
+        if frame.joint:
+            joint = links[frame.name].joint
+            lo, hi = (joint.flexion_sign * v for v in joint.limit)
+            lo, hi = min(lo, hi), max(lo, hi)
             lines.append(
-                f"  <link name={quoteattr(name)}>\n"
-                f'    <inertial><origin xyz="{xyz}" rpy="0 0 0"/><mass value="{mass:.9g}"/>'
-                f'<inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" '
-                f'izz="{izz:.9g}"/></inertial>\n'
-                f'    <visual><origin xyz="{xyz}" rpy="{rpy}"/><geometry>'
-                f'<cylinder radius="{radius:.9g}" length="{length:.9g}"/></geometry>'
-                f'<material name="grey"><color rgba="0.6 0.6 0.65 1"/></material></visual>\n'
-                f'    <collision><origin xyz="{xyz}" rpy="{rpy}"/><geometry>'
-                f'<cylinder radius="{radius:.9g}" length="{length:.9g}"/></geometry>'
-                f"</collision>\n  </link>"
+                f'  <joint name={quoteattr(joint.name)} type="revolute">'
+                f"<parent link={quoteattr(frame.parent)}/><child link={quoteattr(frame.name)}/>"
+                f'<origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="0 1 0"/>'
+                f'<limit lower="{lo:.9g}" upper="{hi:.9g}" effort="{d.motor.stall_torque:.9g}"'
+                f' velocity="{d.motor.no_load_speed:.9g}"/></joint>'
             )
-
-        def along(spec, axis: str) -> tuple[float, float, float]:
-            a, t = spec.axial_inertia, spec.transverse_inertia
-            return (a, t, t) if axis == "x" else (t, a, t)
-
-        body = d.body
-        center = (0.0, 0.0, 0.0) if d.body_base_point == "center" else (-body.length / 2, 0, 0)
-        link(body.name, body.mass, body.length, body.radius, center, "x", along(body, "x"))
-        links = {ll.link.name: ll for leg in d.legs for ll in leg.links}
-        for frame in self.frames:
-            if d.hip_link is not None and frame.name == d.hip_link.name:
-                hip = d.hip_link
-                link(hip.name, hip.mass, hip.length, hip.radius, (0, 0, 0), "y", along(hip, "y"))
-            elif frame.name in links:
-                spec = links[frame.name].link
-                link(spec.name, spec.mass, spec.length, spec.radius, (spec.length / 2, 0, 0),
-                     "x", along(spec, "x"))
-            else:  # a foot: a massless point frame
-                lines.append(f"  <link name={quoteattr(frame.name)}/>")
-            xyz = " ".join(f"{v:.9g}" for v in frame.translation)
-            if frame.joint:
-                joint = links[frame.name].joint
-                lo, hi = (joint.flexion_sign * v for v in joint.limit)
-                lo, hi = min(lo, hi), max(lo, hi)
-                lines.append(
-                    f'  <joint name={quoteattr(joint.name)} type="revolute">'
-                    f"<parent link={quoteattr(frame.parent)}/><child link={quoteattr(frame.name)}/>"
-                    f'<origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="0 1 0"/>'
-                    f'<limit lower="{lo:.9g}" upper="{hi:.9g}" effort="{d.motor.stall_torque:.9g}"'
-                    f' velocity="{d.motor.no_load_speed:.9g}"/></joint>'
-                )
-            else:
-                lines.append(
-                    f'  <joint name={quoteattr(frame.name + "_fixed")} type="fixed">'
-                    f"<parent link={quoteattr(frame.parent)}/><child link={quoteattr(frame.name)}/>"
-                    f'<origin xyz="{xyz}" rpy="0 0 0"/></joint>'
-                )
-        lines.append("</robot>\n")
-        return "\n".join(lines)
+        else:
+            lines.append(
+                f'  <joint name={quoteattr(frame.name + "_fixed")} type="fixed">'
+                f"<parent link={quoteattr(frame.parent)}/><child link={quoteattr(frame.name)}/>"
+                f'<origin xyz="{xyz}" rpy="0 0 0"/></joint>'
+            )
+    lines.append("</robot>\n")
+    return "\n".join(lines)

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 def add_motor_model(problem: Problem) -> None:
     m = problem.m
-    S = problem.robot.joint_rates_matrix  # (n_joints, nq)
+    S = problem.robot.joint_relative_rates_matrix  # (n_joints, nq)
     inv_w = 1.0 / problem.omega_max
 
     def rule(m, n, j, k):

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyomo.environ as pe
@@ -32,7 +32,9 @@ from traj_gen.optimize.contact import add_hard_contact
 from traj_gen.optimize.costs import add_costs
 from traj_gen.optimize.friction import FrictionModel, get_friction_model
 from traj_gen.optimize.motor import add_joint_limits, add_motor_model
-from traj_gen.optimize.robot_adapter import RobotView, robot_view
+
+if TYPE_CHECKING:
+    from traj_gen.model.robot import Robot
 
 GRF_BOUND_BW = 10.0  # 3.2.7: |lambda| < 10 m g
 SLACK_BOUND = 1000.0  # 3.2.7: complementarity slacks in (0, 1000)
@@ -61,22 +63,22 @@ class ProblemSpec:
 class Problem:
     """The Pyomo model plus the index bookkeeping tasks and the ladder need.
 
-    Attributes: ``m`` (ConcreteModel), ``robot`` (RobotView), ``spec``, ``friction``
+    Attributes: ``m`` (ConcreteModel), ``robot`` (the model's Robot), ``spec``, ``friction``
     (FrictionModel), ``N``, ``nq``, ``bw`` (N), ``tau_max`` (N m), ``omega_max`` (rad/s).
     """
 
-    def __init__(self, robot: Any, spec: ProblemSpec) -> None:
+    def __init__(self, robot: Robot, spec: ProblemSpec) -> None:
         spec.validate()
         self.spec = spec
-        self.robot: RobotView = robot_view(robot)
+        self.robot = robot
         self.friction: FrictionModel = get_friction_model(spec.friction)
         self.N = spec.nodes
         self.nq = len(self.robot.coordinates)
         self.n_joints = len(self.robot.joints)
         self.n_feet = len(self.robot.feet)
-        self.bw = self.robot.total_mass * self.robot.gravity
-        self.tau_max = self.robot.stall_torque
-        self.omega_max = self.robot.no_load_speed
+        self.bw = robot.total_mass * robot.g
+        self.tau_max = robot.motor.stall_torque
+        self.omega_max = robot.motor.no_load_speed
         self.h_nominal = spec.horizon / spec.nodes
         self._fns = self.robot.functions("pyomo")
         self._foot_pos_cache: dict[tuple[int, int], list] = {}

@@ -21,14 +21,16 @@ tolerance means a product can exceed eps by ~1e-6 relative).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from traj_gen.optimize.collocation import H_MAX, H_MIN, RADAU_A, RADAU_C
 from traj_gen.optimize.friction import get_friction_model
-from traj_gen.optimize.robot_adapter import RobotView, robot_view
 from traj_gen.trajectory import COLLOCATION_POINTS, Trajectory
+
+if TYPE_CHECKING:
+    from traj_gen.model.robot import Robot
 
 GRF_BOUND_BW = 10.0
 
@@ -57,14 +59,13 @@ def _check(report: dict, name: str, value: float, tol: float, **info: Any) -> No
                               **info}
 
 
-def verify_trajectory(traj: Trajectory, robot: Any, *, friction: str, mu: float, eps: float,
+def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: float, eps: float,
                       horizon: float | None = None,
                       tolerances: VerifyTolerances | None = None) -> dict[str, Any]:
     """Return {"passed": bool, "eps": eps, "checks": {name: {max, tol, passed}}}."""
     tol = tolerances or VerifyTolerances()
-    rv: RobotView = robot_view(robot)
-    fns = rv.functions("numpy")
-    bw = rv.total_mass * rv.gravity
+    fns = robot.functions("numpy")
+    bw = robot.total_mass * robot.g
     N = traj.n_nodes
     K = COLLOCATION_POINTS
     nf = len(traj.feet)
@@ -139,22 +140,23 @@ def verify_trajectory(traj: Trajectory, robot: Any, *, friction: str, mu: float,
                units="BW")
 
     # --- motor model at collocation points: torque of the node, speed at the point
-    S = rv.joint_rates_matrix
+    S = robot.joint_relative_rates_matrix
     omega = traj.dq[1:] @ S.T  # (M-1, nj)
     tau_pts = traj.tau[node[1:]]
-    motor = np.abs(tau_pts / rv.stall_torque + omega / rv.no_load_speed) - 1.0
+    motor = np.abs(tau_pts / robot.motor.stall_torque
+                   + omega / robot.motor.no_load_speed) - 1.0
     _check(report, "motor", float(np.max(motor, initial=0.0)), tol.motor)
 
     # --- bounds: coordinates, joint limits (3.40), GRF and torque boxes
-    lo = np.array([rv.bounds[c][0] for c in traj.coordinates])
-    hi = np.array([rv.bounds[c][1] for c in traj.coordinates])
+    lo = np.array([robot.bounds[c][0] for c in traj.coordinates])
+    hi = np.array([robot.bounds[c][1] for c in traj.coordinates])
     qv = max(float(np.max(lo - traj.q)), float(np.max(traj.q - hi)), 0.0)
     jl = 0.0
-    for _, row, low, up in rv.joint_limits:
+    for _, row, low, up in robot.joint_limits:
         val = traj.q @ row
         jl = max(jl, float(np.max(low - val)), float(np.max(val - up)))
     gb = max(float(np.max(np.abs(grf_bw))) - GRF_BOUND_BW, float(np.max(-grf_bw[..., 2])),
-             float(np.max(np.abs(traj.tau))) / rv.stall_torque - 1.0, 0.0)
+             float(np.max(np.abs(traj.tau))) / robot.motor.stall_torque - 1.0, 0.0)
     _check(report, "bounds", max(qv, jl, gb), tol.bounds)
 
     report["passed"] = all(c["passed"] for c in report["checks"].values())

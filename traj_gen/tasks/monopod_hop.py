@@ -101,7 +101,7 @@ class MonopodHop:
         m = problem.m
         psi0 = math.radians(params.heading_deg)
         c, s = math.cos(psi0), math.sin(psi0)
-        g = problem.robot.gravity
+        g = problem.robot.g
 
         # Start at the apex, at the origin, heading psi0 (3.2.4, 4.2).
         problem.fix_start("x", 0.0)

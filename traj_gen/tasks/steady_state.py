@@ -69,7 +69,7 @@ class SteadyState:
         return []
 
     def apply(self, problem: Any, params: SteadyStateParams) -> None:
-        g = problem.robot.gravity
+        g = problem.robot.g
         if params.x_max is not None:
             problem.set_bounds("x", problem.robot.bounds["x"][0], params.x_max)
 
