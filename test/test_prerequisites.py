@@ -90,7 +90,7 @@ def test_cli_plan_resolves_the_apex_and_records_the_gait(steady, tmp_path, capsy
             "--final-eps", str(FINAL_EPS), *[a for s in SEEDS for a in ("--seed", str(s))],
             "--max-seed-attempts", str(len(SEEDS)), "--backend", "casadi",
             "--library", str(tmp_path)]
-    # An empty library: the gait is solved first (through runner.default_resolver) and recorded.
+    # An empty library: the gait is solved first (runner.resolve_prerequisite) and recorded.
     assert main(argv) == 0, capsys.readouterr()
     out = capsys.readouterr().out
     gait, decel = planned

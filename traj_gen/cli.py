@@ -124,7 +124,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from traj_gen.io.library import Library
     from traj_gen.optimize.planner import plan
     from traj_gen.optimize.verify import format_report
-    from traj_gen.runner import default_resolver
+    from traj_gen.runner import solve_label
 
     request = build_request(args)
     pres = prerequisites.pending(request)  # validates (all but an apex still to be resolved)
@@ -137,12 +137,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         def log(text: str) -> None:
             print(text, flush=True)
 
-        # The runner's resolver without folders or library: it solves (stages as "[prereq]").
+        # No solve given: a prerequisite not in the library is planned (stages as "[prereq]").
         try:
-            resolved = prerequisites.resolve(request, pres, Library(args.library),
-                                             solve=default_resolver(log=log), log=log)
+            resolved = prerequisites.resolve(request, pres, Library(args.library), log=log)
         except SolveFailed as exc:
-            print(f"FAILED: {prerequisites.solve_label(pres[0])}: {exc}", file=sys.stderr)
+            print(f"FAILED: {solve_label(pres[0])}: {exc}", file=sys.stderr)
             return EXIT_FAILED
         request, note = resolved.request, resolved.note
     elif note:

@@ -29,7 +29,8 @@ def add_run_subparser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="parallel seeds (default: min(2, cores))")
     p.add_argument("--out", help="output folder (default: results/<preset name>)")
     p.add_argument("--apex-from", help="steady-state trajectory (.npz/.mcap) for the apex")
-    p.add_argument("--library", help="io Library folder searched for prerequisites")
+    p.add_argument("--library", help="io Library folder searched for prerequisites "
+                   "(a solved one is recorded there)")
     p.add_argument("--resume", action="store_true",
                    help="read seeds already saved in --out back instead of re-solving them")
     p.set_defaults(func=cmd_run)

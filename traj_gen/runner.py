@@ -12,12 +12,15 @@ beside ``results.json``: the index of seeds (success, objective, wall time, stag
 
 Prerequisites: accel/decel/turn need the apex of the steady-state gait at the same speed
 (``task.prerequisites(request) -> [PlanRequest]``). They are resolved once, before the seeds,
-by a resolver (PlanRequest -> Trajectory): ``default_resolver`` looks in the output folder's
-``prerequisites/``, then in sibling experiment folders (a results.json whose request matches,
-its optimum), then in an io Library folder, and finally solves the request with ``plan``. The
-apex is then written into ``extras["apex"]`` of the experiment's request, so each seed's
-request (and its saved metadata) is self-contained. ``extras["apex_from"]`` in the preset
-(a .npz or .mcap file) bypasses all of this.
+by a resolver (PlanRequest -> Trajectory): ``default_resolver``, i.e. ``resolve_prerequisite``,
+the one resolution step (the planner node and ``traj-gen plan`` use it through
+traj_gen/prerequisites.py). It looks in the output folder's ``prerequisites/``, then in sibling
+experiment folders (a results.json whose request matches, its optimum), then in an io Library
+folder (the gait's own trajectory id, then its ``request_key``), and finally solves the request
+(with ``plan``, or the caller's ``solve``) and stores it: under ``OUT/prerequisites/`` and into
+the library when one is given. The apex is then written into ``extras["apex"]`` of the
+experiment's request, so each seed's request (and its saved metadata) is self-contained.
+``extras["apex_from"]`` in the preset (a .npz or .mcap file) bypasses all of this.
 """
 
 from __future__ import annotations
@@ -30,12 +33,15 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.request import PlanRequest
+
+if TYPE_CHECKING:
+    from traj_gen.io.library import Library
 
 Resolver = Callable[[PlanRequest], Any]
 # Request fields that decide *how* a solution is searched for, not *which* problem it solves.
@@ -126,36 +132,97 @@ def find_solved(request: PlanRequest, folders: Sequence[str | Path]) -> Path | N
     return None
 
 
+# The label of a prerequisite's solve in logs and progress reports (the action's ``solve``).
+PREREQUISITE = "prerequisite"
+
+
+def solve_label(pre: PlanRequest) -> str:
+    """How a prerequisite's stages are labelled: ``prerequisite steady-state``."""
+    return f"{PREREQUISITE} {pre.task}"
+
+
+@dataclass
+class Prerequisite:
+    traj: Any  # the Trajectory
+    path: Path | None  # the file it was found in or stored to (None: solved, nowhere to store)
+    note: str  # where it came from, for logs and responses
+
+
+def resolve_prerequisite(request: PlanRequest, search: Sequence[str | Path] = (),
+                         library: Library | None = None, save_to: str | Path | None = None,
+                         solve: Resolver | None = None, log: Callable[[str], None] = print,
+                         namespace: str = "/planner", use_library: bool = True) -> Prerequisite:
+    """The one way to resolve a prerequisite, for experiments and single requests alike: a
+    solved file in ``search`` (``find_solved``), else the library (its own trajectory id, then
+    a file of the same ``request_key``), else ``solve(request)`` (default: ``plan``, stages
+    logged as "[prereq]"), saved under ``save_to/prerequisites`` and recorded into the library
+    so the next resolve finds it. ``use_library=False`` skips the library lookup, not the
+    recording. ``solve``'s errors (SolveFailed, Cancelled) propagate."""
+    from traj_gen.io.library import trajectory_id
+    from traj_gen.tasks.apex import load_trajectory
+
+    found = find_solved(request, search)
+    if found is not None:
+        return Prerequisite(load_trajectory(found), found, f"apex from {found}")
+    tid, key = trajectory_id(request.to_dict()), request_key(request)
+    if library is not None and use_library:
+        hit = library.find(tid) or library.find_problem(key, request.task)
+        traj = _load_library_file(hit, log) if hit is not None else None
+        if traj is not None:
+            return Prerequisite(traj, hit, f"apex from library file {hit}")
+    looked = [*map(str, search), *([f"the library {library.folder}"]
+                                   if library is not None and use_library else [])]
+    why = (f"not in {', '.join(looked)}" if looked
+           else "use_library off" if library is not None else "no store to look in")
+    log(f"{solve_label(request)}: v = {request.target_speed} m/s, N = {request.nodes}, seeds "
+        f"{request.seeds}, {why}: solving it first")
+    t0 = time.monotonic()
+    if solve is None:
+        from traj_gen.optimize.planner import plan
+
+        traj = plan(request, progress=_stage_printer("prereq", t0, log))
+    else:
+        traj = solve(request)
+    wall = time.monotonic() - t0
+    path = None
+    if save_to is not None:  # beside the experiment's seeds, where find_solved looks first
+        path = Path(save_to) / "prerequisites" / f"{request.task}_{key}.npz"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        traj.save(path)
+    if library is not None:
+        path = library.record(traj, tid, namespace=namespace, wall_time=wall, problem_key=key)
+    stored = f", recorded at {path}" if path is not None else ""
+    return Prerequisite(traj, path,
+                        f"apex from the {request.task} gait solved first ({wall:.1f} s){stored}")
+
+
+def _load_library_file(path: Path, log: Callable[[str], None]) -> Any | None:
+    from traj_gen.io.mcap_io import McapReadError, read_trajectory
+
+    try:
+        traj = read_trajectory(path)
+    except McapReadError as exc:  # a damaged file is solved again, not an error
+        log(f"library file unreadable, solving the prerequisite again: {exc}")
+        return None
+    if not traj.success:
+        log(f"library file {path} holds a failed solve, solving the prerequisite again")
+        return None
+    return traj
+
+
 def default_resolver(search: Sequence[str | Path] = (), library: str | Path | None = None,
                      save_to: str | Path | None = None,
                      log: Callable[[str], None] = print) -> Resolver:
-    """PlanRequest -> Trajectory: load it if solved before (module docstring), else plan it."""
+    """PlanRequest -> Trajectory: ``resolve_prerequisite`` with these stores, logging where it
+    came from (module docstring)."""
 
     def resolve(request: PlanRequest) -> Any:
-        from traj_gen.tasks.apex import load_trajectory
+        from traj_gen.io.library import Library
 
-        found = find_solved(request, list(search))
-        if found is not None:
-            log(f"prerequisite {request.task} v = {request.target_speed}: using {found}")
-            return load_trajectory(found)
-        if library is not None:
-            from traj_gen.io.library import Library, trajectory_id
-
-            hit = Library(library).find(trajectory_id(request.to_dict()))
-            if hit is not None:
-                log(f"prerequisite {request.task}: using library file {hit}")
-                return load_trajectory(hit)
-        from traj_gen.optimize.planner import plan
-
-        log(f"prerequisite {request.task} v = {request.target_speed} N = {request.nodes}: "
-            f"solving (seeds {request.seeds})")
-        t0 = time.monotonic()
-        traj = plan(request, progress=_stage_printer("prereq", t0, log))
-        if save_to is not None:
-            out = Path(save_to) / "prerequisites"
-            out.mkdir(parents=True, exist_ok=True)
-            traj.save(out / f"{request.task}_{request_key(request)}.npz")
-        return traj
+        lib = Library(library) if library is not None else None
+        found = resolve_prerequisite(request, search, lib, save_to, log=log)
+        log(f"{solve_label(request)}: {found.note}")
+        return found.traj
 
     return resolve
 

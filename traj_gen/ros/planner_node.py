@@ -172,7 +172,7 @@ class PlannerNode(Node):
     def _run_locked(self, msg: Any, progress: Progress | None,
                     should_stop: Callable[[], bool] | None) -> Outcome:
         from traj_gen.optimize.planner import plan
-        from traj_gen.runner import request_key
+        from traj_gen.runner import request_key, solve_label
 
         start = time.monotonic()
         try:
@@ -202,7 +202,7 @@ class PlannerNode(Node):
                         settings=self.solver_settings())
 
         def solve_prerequisite(pre: Any) -> Trajectory:
-            solving["label"] = prerequisites.solve_label(pre)
+            solving["label"] = solve_label(pre)
             try:
                 return solve(pre)
             finally:
