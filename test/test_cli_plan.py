@@ -28,3 +28,17 @@ def test_cli_plan_writes_a_loadable_trajectory(tmp_path, capsys):
 def test_cli_rejects_a_bad_field(capsys):
     assert main(["plan", "monopod-hop", "--mu", "-3"]) == 2
     assert "mu" in capsys.readouterr().err
+
+
+def test_cli_turn_angle_reaches_the_request_and_is_range_checked(capsys):
+    import argparse
+
+    from traj_gen.cli import build_parser, build_request
+
+    args = build_parser().parse_args(["plan", "turn", "--target-speed", "2",
+                                      "--turn-angle", "-67.5"])
+    assert isinstance(args, argparse.Namespace)
+    assert build_request(args).turn_angle == -67.5
+    assert main(["plan", "turn", "--turn-angle", "500", "--set",
+                 "apex_from=/nonexistent.npz"]) == 2
+    assert "turn_angle" in capsys.readouterr().err

@@ -2,7 +2,7 @@
 
     traj-gen plan monopod-hop --friction cone --mu 0.2 --seed 3 [--nodes 50]
              [--final-eps 1e-4] [--backend auto] [--out FILE.npz]
-    traj-gen plan turn --target-speed 2 [--library DIR] [--set apex_from=FILE]
+    traj-gen plan turn --target-speed 2 --turn-angle 45 [--library DIR] [--set apex_from=FILE]
     traj-gen run config/experiments/EXPERIMENT.yaml [--seeds 0 1 2] [--out DIR]
     traj-gen report DIR... [--out FILE.md]
     traj-gen replay FILE.mcap [--rate R]
@@ -32,7 +32,7 @@ it, the apex is taken from the trajectory library (--library, the planner node's
 folder), else that gait is solved first and recorded there, so the next plan reuses it."""
 
 
-def _parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="traj-gen", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     plan = sub.add_parser("plan", help="plan one trajectory through the epsilon ladder",
@@ -45,7 +45,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="seed to try (repeatable; default: the preset's list)")
     plan.add_argument("--nodes", type=int)
     plan.add_argument("--final-eps", type=float)
-    plan.add_argument("--target-speed", type=float)
+    plan.add_argument("--target-speed", type=float, help="m/s (biped tasks)")
+    plan.add_argument("--turn-angle", type=float,
+                      help="deg, turn only: positive = right (heading decreasing)")
     plan.add_argument("--max-seed-attempts", type=int)
     plan.add_argument("--time-limit", type=float, help="s, 0 = none")
     plan.add_argument("--backend")
@@ -91,7 +93,8 @@ def build_request(args: argparse.Namespace) -> Any:
     fields["extras"] = extras
     cli = {"friction": args.friction, "mu": args.mu, "seeds": args.seeds,
            "nodes": args.nodes, "final_eps": args.final_eps,
-           "target_speed": args.target_speed, "max_seed_attempts": args.max_seed_attempts,
+           "target_speed": args.target_speed, "turn_angle": args.turn_angle,
+           "max_seed_attempts": args.max_seed_attempts,
            "time_limit": args.time_limit, "backend": args.backend}
     fields.update({k: v for k, v in cli.items() if v is not None})
     return PlanRequest.from_dict(fields)
@@ -166,7 +169,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
     except InvalidRequest as exc:
