@@ -1,6 +1,7 @@
 """Why an Ipopt iteration costs what it does: inertia corrections and Jacobian conditioning.
 
     python bench/kkt_probe.py [--robot monopod] [--nodes 50] [--final-eps 100] [--rank-nodes 12]
+                              [--ipopt KEY=VALUE ...]
 
 Runs the first ladder stages (down to --final-eps) of one seed with the embedded Ipopt at
 print_level 6, which prints "Number of trial factorizations performed" for every KKT solve,
@@ -8,6 +9,8 @@ and reads from that log how many factorizations each iteration needed and how of
 Hessian had to be regularized (the lg(rg) column). Then it takes the equality-constraint
 Jacobian at the seeded point of a small instance (--rank-nodes) and reports its rank and
 condition number, to tell rank deficiency (a modelling bug) from plain indefiniteness.
+``--ipopt`` passes raw Ipopt options to every stage (e.g. ``mumps_pivot_order=5``), so an
+option sweep is one command per option; ``--rank-nodes 0`` skips the Jacobian part.
 """
 
 from __future__ import annotations
@@ -45,12 +48,15 @@ def _request(robot: str, nodes: int, final_eps: float) -> PlanRequest:
                        final_eps=final_eps)
 
 
-def factorizations(robot: str, nodes: int, final_eps: float) -> dict[str, Any]:
+def factorizations(robot: str, nodes: int, final_eps: float,
+                   ipopt: dict[str, Any] | None = None) -> dict[str, Any]:
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.planner import PlannerSettings, plan
 
     base = PlannerSettings.load()
-    settings = replace(base, ladder=replace(base.ladder, print_level=6))
+    settings = replace(base, ladder=replace(base.ladder, print_level=6,
+                                            ipopt_extra={**base.ladder.ipopt_extra,
+                                                         **(ipopt or {})}))
     stages: list[dict[str, Any]] = []
     with tempfile.TemporaryFile(mode="w+") as log:
         # Ipopt writes to the process's stdout (fd 1): redirect the descriptor, not sys.stdout.
@@ -73,7 +79,8 @@ def factorizations(robot: str, nodes: int, final_eps: float) -> dict[str, Any]:
     reg = [r for r in _ITER_ROW.findall(text)]
     regularized = [r for r in reg if r != "-"]
     lg = [float(r) for r in regularized if re.fullmatch(r"-?\d+(\.\d+)?", r)]
-    return {"robot": robot, "nodes": nodes, "final_eps": final_eps, "stages": stages,
+    return {"robot": robot, "nodes": nodes, "final_eps": final_eps, "ipopt": ipopt or {},
+            "stages": stages, "stage_wall_s": round(sum(s["wall_s"] for s in stages), 2),
             "kkt_solves": len(trials), "factorizations": int(sum(trials)),
             "factorizations_per_solve": float(np.mean(trials)) if trials else None,
             "histogram": dict(sorted(Counter(trials).items())),
@@ -106,15 +113,28 @@ def jacobian_rank(robot: str, nodes: int) -> dict[str, Any]:
             "weakest_rows": [rows[i] for i in weakest]}
 
 
+def _value(text: str) -> Any:
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--robot", choices=["monopod", "biped"], default="monopod")
     p.add_argument("--nodes", type=int, default=50)
     p.add_argument("--final-eps", type=float, default=100.0)
-    p.add_argument("--rank-nodes", type=int, default=12)
+    p.add_argument("--rank-nodes", type=int, default=12, help="0: skip the Jacobian rank")
+    p.add_argument("--ipopt", nargs="*", default=[], metavar="KEY=VALUE")
     args = p.parse_args(argv)
-    out = {"factorizations": factorizations(args.robot, args.nodes, args.final_eps),
-           "jacobian": jacobian_rank(args.robot, args.rank_nodes)}
+    ipopt = {k: _value(v) for k, _, v in (o.partition("=") for o in args.ipopt)}
+    out: dict[str, Any] = {"factorizations": factorizations(args.robot, args.nodes,
+                                                            args.final_eps, ipopt)}
+    if args.rank_nodes > 0:
+        out["jacobian"] = jacobian_rank(args.robot, args.rank_nodes)
     print(json.dumps(out, indent=1))
     return 0
 

@@ -326,3 +326,22 @@ class Stopwatch:
 
     def __exit__(self, *exc: object) -> None:
         self.elapsed = time.perf_counter() - self.start
+
+
+def finish_result(index: ModelIndex, raw_status: str, notes: list[str],
+                  violation: tuple[float, float], warm: WarmStart, *, backend: str,
+                  wall_time: float, iterations: int | None, **timings: Any) -> SolveResult:
+    """The SolveResult of a finished solve, built the same way by every backend: the status
+    from Ipopt's raw one, success only with a finite violation, and the objective evaluated
+    through Pyomo at the returned point (None where it cannot be, e.g. a log of a negative).
+    ``timings`` are SolveResult's timing fields (eval_time, solver_time, ...)."""
+    status = map_ipopt_status(raw_status)
+    g_viol, b_viol = violation
+    objective = _value_or_nan(index.objective.expr)
+    return SolveResult(
+        status=status, success=status in SUCCESS_STATUSES and math.isfinite(g_viol),
+        iterations=iterations, wall_time=wall_time,
+        objective=objective if math.isfinite(objective) else None,
+        constraint_violation=g_viol, bound_violation=b_viol,
+        message="; ".join([raw_status, *notes]), warm=warm, raw_status=raw_status,
+        backend=backend, **timings)

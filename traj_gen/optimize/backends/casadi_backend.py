@@ -11,7 +11,6 @@ Each solve() only reads parameter values, bounds and the initial point from Pyom
 from __future__ import annotations
 
 import logging
-import math
 import os
 import tempfile
 from dataclasses import replace
@@ -23,13 +22,12 @@ import numpy as np
 import pyomo.environ as pe
 
 from traj_gen.optimize.backends.base import (
-    SUCCESS_STATUSES,
     ModelIndex,
     SolveOptions,
     SolveResult,
     Stopwatch,
     WarmStart,
-    map_ipopt_status,
+    finish_result,
     violations_from_values,
 )
 from traj_gen.optimize.backends.pyomo_converter import CasadiNLP, convert
@@ -205,33 +203,18 @@ class CasadiBackend:
         # Unscaled rows of our own graph at the returned x, against the bounds we passed:
         # not Ipopt's (scaled, relaxed) inf_pr. The graph itself is tested against Pyomo;
         # base.violations(index) re-checks through Pyomo when a caller wants that.
-        g_viol, b_viol = violations_from_values(idx, g, lbg, ubg, x, lbx, ubx)
-        status = map_ipopt_status(raw)
-        try:
-            objective: float | None = float(pe.value(idx.objective.expr))
-        except (ValueError, ZeroDivisionError, OverflowError):
-            objective = None
+        violation = violations_from_values(idx, g, lbg, ubg, x, lbx, ubx)
         breakdown = {k: float(stats.get(f"t_wall_{k}", 0.0)) for k in _EVAL_FUNCS}
         breakdown = {k: v for k, v in breakdown.items() if v > 0.0}
         total = stats.get("t_wall_total")
-        return SolveResult(
-            status=status,
-            success=status in SUCCESS_STATUSES and math.isfinite(g_viol),
-            iterations=stats.get("iter_count"),
-            wall_time=sw.elapsed,
-            objective=objective,
-            constraint_violation=g_viol,
-            bound_violation=b_viol,
-            message="; ".join([raw, *notes]),
-            warm=WarmStart(x=x.copy(), lam_x=lam_x, lam_g=lam_g),
-            raw_status=raw,
-            backend=self.name,
+        return finish_result(
+            idx, raw, notes, violation, WarmStart(x=x.copy(), lam_x=lam_x, lam_g=lam_g),
+            backend=self.name, wall_time=sw.elapsed, iterations=stats.get("iter_count"),
             eval_time=sum(breakdown.values()),
             solver_time=float(total) if total is not None else sw.elapsed,
             eval_breakdown=breakdown,
             linear_algebra_time=timing.linear_algebra_time if timing is not None else None,
-            timing=timing.timing if timing is not None else {},
-        )
+            timing=timing.timing if timing is not None else {})
 
 
 def _safe_stats(solver: Any) -> dict[str, Any]:

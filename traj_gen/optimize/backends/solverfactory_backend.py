@@ -13,7 +13,6 @@ Iterations, the exit message and the time split are parsed from the solver log
 
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import tempfile
@@ -24,13 +23,12 @@ import pyomo.environ as pe
 from pyomo.opt import TerminationCondition
 
 from traj_gen.optimize.backends.base import (
-    SUCCESS_STATUSES,
     ModelIndex,
     SolveOptions,
     SolveResult,
     Stopwatch,
     WarmStart,
-    map_ipopt_status,
+    finish_result,
     violations,
 )
 from traj_gen.optimize.backends.solver_log import parse_solver_log
@@ -158,30 +156,12 @@ class SolverFactoryBackend:
         if raw is None:
             tc = results.solver.termination_condition if results is not None else None
             raw = _TC_STATUS.get(tc, f"unknown ({tc})")
-        status = map_ipopt_status(raw)
         lam_x, lam_g = self._import_multipliers(model) if results is not None else (None, None)
-        g_viol, b_viol = violations(idx)
-        try:
-            objective: float | None = float(pe.value(idx.objective.expr))
-        except (ValueError, ZeroDivisionError, OverflowError, TypeError):
-            objective = None
-        return SolveResult(
-            status=status,
-            success=status in SUCCESS_STATUSES and math.isfinite(g_viol),
-            iterations=parsed.iterations,
-            wall_time=sw.elapsed,
-            objective=objective,
-            constraint_violation=g_viol,
-            bound_violation=b_viol,
-            message="; ".join([raw, *notes]),
-            warm=WarmStart(x=idx.primal(), lam_x=lam_x, lam_g=lam_g),
-            raw_status=raw,
-            backend=self.name,
-            eval_time=parsed.eval_time,
-            solver_time=parsed.total_time,
-            linear_algebra_time=parsed.linear_algebra_time,
-            timing=parsed.timing,
-        )
+        return finish_result(
+            idx, raw, notes, violations(idx), WarmStart(x=idx.primal(), lam_x=lam_x, lam_g=lam_g),
+            backend=self.name, wall_time=sw.elapsed, iterations=parsed.iterations,
+            eval_time=parsed.eval_time, solver_time=parsed.total_time,
+            linear_algebra_time=parsed.linear_algebra_time, timing=parsed.timing)
 
 
 def ipopt_executable_available() -> bool:
