@@ -21,6 +21,8 @@ ladder:
     mu_init: 1.0e-4
   ipopt_extra: {}
   print_level: 0
+  stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
+  timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
 seeding:
   strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)
   rate_range: 1.0            # |dq| range of the uniform strategy (SI per s)
