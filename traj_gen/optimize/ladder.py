@@ -63,8 +63,8 @@ class LadderConfig:
         "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4})
     ipopt_extra: dict[str, Any] = field(default_factory=dict)
     print_level: int = 0
-    # Wall-time cap of each stage's solve, s (None: only the request's time_limit applies).
-    # A stage that hits it ends "time_limit" and fails the seed.
+    # Wall-time cap of each stage, s, its fallback solve included (None: only the request's
+    # time_limit applies). A stage that hits it ends "time_limit" and fails the seed.
     stage_time_limit: float | None = None
     # Ask the solver for its timing statistics (StageStats.linear_algebra_time).
     timing_statistics: bool = False
@@ -158,12 +158,17 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         snap = _snapshot(problem.m)
         attempts = [use_mult, False] if use_mult else [False]
         results: list[Any] = []
+        stage_t0 = time.monotonic()
         for attempt, mult in enumerate(attempts):
             if attempt:
                 _restore(snap)
                 fallbacks += 1
             remaining = None if deadline is None else deadline - time.monotonic()
-            cap_s = _min_or_none(remaining, cfg.stage_time_limit)
+            stage_left = None if cfg.stage_time_limit is None else (
+                cfg.stage_time_limit - (time.monotonic() - stage_t0))
+            if attempt and stage_left is not None and stage_left <= 0:
+                break  # the warm attempt used the stage's time: its failure stands
+            cap_s = _min_or_none(remaining, stage_left)
             if remaining is not None and remaining <= 0:
                 stats.append(StageStats(st.index, st.eps, st.objective, "time_limit", False, 0,
                                         0.0, math.nan, math.nan, name, solves=0))
@@ -195,7 +200,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 eval_time=_sum_or_none(r.eval_time for r in results),
                 solver_time=_sum_or_none(r.solver_time for r in results),
                 linear_algebra_time=_sum_or_none(r.linear_algebra_time for r in results))
-            if ok or attempt == len(attempts) - 1:
+            # Out of time is not a bad warm start: a cold retry would only spend more of it.
+            if ok or attempt == len(attempts) - 1 or res.status == "time_limit":
                 break
         stats.append(s)
         if progress is not None:
