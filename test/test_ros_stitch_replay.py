@@ -140,14 +140,18 @@ def test_replay_republishes_with_timing(graph, tmp_path):
     executor = client.executor
     executor.add_node(player)
     time.sleep(0.5)
-    count = replay_file(player, path, rate=2.0)
+    rate = 0.25  # slowed down so that the schedule (~1.1 s) dwarfs delivery jitter under load
+    count = replay_file(player, path, rate=rate)
     assert count > 0
     wait_for(markers, 1 + traj.n_nodes)
     assert joints and len(joints[0].points) == len(traj.t)
     assert len(markers) == 1 + traj.n_nodes  # foot paths, then one array per knot
-    span = markers[-1][0] - markers[0][0]
-    expected = (traj.node_times[-2] - traj.node_times[0]) / 2.0
-    assert span == pytest.approx(expected, abs=0.15)
+    received = np.array([stamp for stamp, _ in markers])
+    expected = np.diff(traj.node_times[:-1]) / rate
+    # Paced, not dumped: the median gap between knots follows the file's clock at `rate`.
+    # (The median, because one message delivered late on a loaded machine shifts two gaps.)
+    assert np.median(np.diff(received[1:])) == pytest.approx(np.median(expected), rel=0.35)
+    assert received[-1] - received[0] == pytest.approx(expected.sum(), abs=0.6)
     executor.remove_node(player)
     player.destroy_node()
 
