@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import os
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -101,8 +102,6 @@ def test_stage_success_rule():
 
 
 def test_stage_time_limit_fails_the_seed_and_timings_are_reported(robot):
-    from dataclasses import replace
-
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.planner import PlannerSettings
 
@@ -127,3 +126,68 @@ def test_stages_carry_the_time_split(solved):
         assert s.solves >= 1 and s.eval_time is not None and s.solver_time is not None
         assert 0.0 <= s.eval_time <= s.solver_time + 1e-3 <= s.wall_time + 1e-2
     assert traj.request["timings"]["ladder_s"] >= sum(s.wall_time for s in traj.stages) - 1e-6
+
+
+def _one_seed(robot, **ladder):
+    from traj_gen.optimize.planner import PlannerSettings
+
+    base = PlannerSettings.load()
+    settings = replace(base, ladder=replace(base.ladder, **ladder))
+    return settings, replace(_request("cone"), seeds=[0], max_seed_attempts=1)
+
+
+def test_pace_guard_drops_slow_warm_starts_for_the_cold_retry(robot):
+    # A limit no iteration can meet: every warm-multiplier solve that needs more than the
+    # guard's window is stopped by the guard and its stage is solved cold.
+    settings, request = _one_seed(robot, slow_warm_factor=1e-9, slow_warm_floor=0.0)
+    traj = plan(replace(request, final_eps=1.0), settings=settings, robot=robot)
+    assert traj.success and traj.verification["passed"], traj.verification["failed"]
+    warm = [s for s in traj.stages[1:] if settings.ladder.warm_multipliers[s.objective_name]]
+    dropped = [s for s in warm if s.solves == 2]
+    assert dropped, [(s.index, s.iterations) for s in warm]
+    for s in dropped:
+        assert s.fallback_reason.startswith("warm solve slowed to"), s.fallback_reason
+        assert s.iterations >= 5 + 1  # the guard's window, then the cold solve
+
+
+def test_pace_guard_limit_has_a_floor_and_an_off_switch():
+    from traj_gen.optimize.ladder import _PaceGuard
+    from traj_gen.trajectory import StageStats
+
+    previous = StageStats(2, 10.0, "time", "solved", True, 100, 20.0, 1.0, 0.0)
+    assert _PaceGuard.after(previous, LadderConfig()).limit == pytest.approx(2.0)  # 10 x 0.2 s
+    assert _PaceGuard.after(previous, LadderConfig(slow_warm_floor=5.0)).limit == 5.0
+    assert _PaceGuard.after(previous, LadderConfig(slow_warm_factor=None)) is None
+    assert _PaceGuard.after(replace(previous, iterations=0), LadderConfig()) is None
+
+
+class _WarmRunsOutOfTime:
+    """The real backend, but a multiplier-warm-started solve gets 1 ms: it ends time_limit."""
+
+    def __init__(self, backend):
+        self.inner, self.name, self.calls = backend, backend.name, []
+
+    def __getattr__(self, attr):
+        return getattr(self.inner, attr)
+
+    def solve(self, model, options, warm=None):
+        if options.warm_start_multipliers:
+            options = replace(options, max_wall_time=1e-3)
+        result = self.inner.solve(model, options, warm)
+        self.calls.append((options.warm_start_multipliers, result.status))
+        return result
+
+
+def test_a_warm_solve_out_of_time_is_not_retried_cold(robot):
+    from traj_gen.errors import SolveFailed
+    from traj_gen.optimize.backends import get_backend
+
+    settings, request = _one_seed(robot)
+    backend = _WarmRunsOutOfTime(get_backend("casadi"))
+    with pytest.raises(SolveFailed) as info:
+        plan(request, settings=settings, robot=robot, backend=backend)
+    # stage 0 cold and solved, stage 1 warm and out of time, then nothing
+    assert backend.calls == [(False, "solved"), (True, "time_limit")]
+    [attempt] = info.value.attempts
+    assert [s.status for s in attempt.stages] == ["solved", "time_limit"]
+    assert attempt.stages[1].solves == 1 and attempt.stages[1].fallback_reason == ""

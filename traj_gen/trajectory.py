@@ -45,6 +45,8 @@ class StageStats:
     eval_time: float | None = None
     solver_time: float | None = None
     linear_algebra_time: float | None = None
+    # Why the warm-multiplier solve was dropped for the cold one ("" when it was not).
+    fallback_reason: str = ""
 
 
 @dataclass

@@ -13,6 +13,13 @@ Warm start: every stage starts from the previous stage's primal point. Multiplie
 passed too when the policy for that stage's objective says so; if such a stage fails, it is
 retried once from the same primal point with cold multipliers (the fallback).
 
+Pace guard: a multiplier warm start can make every iteration far more expensive (measured on
+the biped turn's seed 1, stage 1: 16.6 s per iteration against 0.4-0.8 s in the stages around
+it, and the cold retry of the same stage 0.37 s). So a warm-multiplier solve whose last
+iterations cost more than ``slow_warm_factor`` times the previous stage's mean (and more than
+``slow_warm_floor`` s each) is stopped and the stage falls back to cold multipliers at once.
+It needs a backend that calls the iteration callback (casadi); the NL-file backends ignore it.
+
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
 at a point with violation <= feasibility_tol succeeds on an *intermediate* stage (the next,
@@ -68,6 +75,10 @@ class LadderConfig:
     stage_time_limit: float | None = None
     # Ask the solver for its timing statistics (StageStats.linear_algebra_time).
     timing_statistics: bool = False
+    # The pace guard (module docstring); None turns it off. The floor keeps the noise of
+    # millisecond iterations on small problems from tripping it.
+    slow_warm_factor: float | None = 10.0
+    slow_warm_floor: float = 0.5  # s per iteration
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> LadderConfig:
@@ -141,8 +152,10 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
     name = getattr(backend, "name", "")
     stop = should_stop or (lambda: False)
 
+    pace: _PaceGuard | None = None  # the guard of the solve running now, if any
+
     def callback(_it: int, _obj: float, _inf: float) -> bool:
-        return bool(stop())
+        return bool(stop()) or (pace is not None and pace.tick())
 
     for st in stages:
         if stop():
@@ -158,16 +171,17 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         snap = _snapshot(problem.m)
         attempts = [use_mult, False] if use_mult else [False]
         results: list[Any] = []
+        warm_failure = ""  # why the warm attempt failed; reported if the cold one ran
         stage_t0 = time.monotonic()
         for attempt, mult in enumerate(attempts):
-            if attempt:
-                _restore(snap)
-                fallbacks += 1
             remaining = None if deadline is None else deadline - time.monotonic()
             stage_left = None if cfg.stage_time_limit is None else (
                 cfg.stage_time_limit - (time.monotonic() - stage_t0))
             if attempt and stage_left is not None and stage_left <= 0:
                 break  # the warm attempt used the stage's time: its failure stands
+            if attempt:
+                _restore(snap)
+                fallbacks += 1
             cap_s = _min_or_none(remaining, stage_left)
             if remaining is not None and remaining <= 0:
                 stats.append(StageStats(st.index, st.eps, st.objective, "time_limit", False, 0,
@@ -179,11 +193,12 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             extra = dict(cfg.ipopt_extra)
             if mult:
                 extra.update(cfg.warm_extra)
+            pace = _PaceGuard.after(stats[-1], cfg) if mult and stats else None
             opts = SolveOptions(
                 tol=cfg.tol, max_iter=cfg.max_iter_first if st.index == 0 else cfg.max_iter,
                 max_wall_time=cap_s, mu_strategy=cfg.mu_strategy,
                 print_level=cfg.print_level, extra=extra, warm_start_multipliers=mult,
-                iteration_callback=callback if should_stop is not None else None,
+                iteration_callback=None if should_stop is None and pace is None else callback,
                 timing_statistics=cfg.timing_statistics)
             res = backend.solve(problem.m, opts, warm if mult else None)
             results.append(res)
@@ -191,6 +206,9 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 raise Cancelled(f"stopped during stage {st.index} (eps = {st.eps:g})")
             cv = float(max(res.constraint_violation, res.bound_violation))
             ok = stage_ok(res.status, cv, final, cfg) and np.isfinite(cv)
+            if mult and not ok:
+                warm_failure = pace.describe() if pace is not None and pace.tripped \
+                    else f"warm solve ended '{res.status}'"
             s = StageStats(
                 index=st.index, eps=st.eps, objective_name=st.objective, status=res.status,
                 success=ok, iterations=sum(int(r.iterations or 0) for r in results),
@@ -199,7 +217,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 backend=res.backend or name, solves=len(results),
                 eval_time=_sum_or_none(r.eval_time for r in results),
                 solver_time=_sum_or_none(r.solver_time for r in results),
-                linear_algebra_time=_sum_or_none(r.linear_algebra_time for r in results))
+                linear_algebra_time=_sum_or_none(r.linear_algebra_time for r in results),
+                fallback_reason=warm_failure if len(results) > 1 else "")
             # Out of time is not a bad warm start: a cold retry would only spend more of it.
             if ok or attempt == len(attempts) - 1 or res.status == "time_limit":
                 break
@@ -213,6 +232,41 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         warm = res.warm
         t_max = problem.duration()
     return LadderResult(stats, True, "", fallbacks)
+
+
+class _PaceGuard:
+    """Trips when the mean of the last WINDOW iterations exceeds ``limit`` s each."""
+
+    WINDOW = 5
+
+    def __init__(self, limit: float, reference: float, reference_stage: int) -> None:
+        self.limit, self.reference, self.reference_stage = limit, reference, reference_stage
+        self.stamps: list[float] = []
+        self.tripped: float | None = None  # the s per iteration that tripped it
+
+    @classmethod
+    def after(cls, previous: StageStats, cfg: LadderConfig) -> _PaceGuard | None:
+        """The guard for a warm solve following ``previous`` (None: off, or no reference)."""
+        if cfg.slow_warm_factor is None or previous.iterations <= 0:
+            return None
+        reference = previous.wall_time / previous.iterations
+        limit = max(cfg.slow_warm_factor * reference, cfg.slow_warm_floor)
+        return cls(limit, reference, previous.index)
+
+    def tick(self) -> bool:
+        """Called once per iteration; True stops the solve."""
+        now = time.monotonic()
+        self.stamps.append(now)
+        if len(self.stamps) <= self.WINDOW:
+            return False
+        mean = (now - self.stamps[-self.WINDOW - 1]) / self.WINDOW
+        if mean > self.limit:
+            self.tripped = mean
+        return self.tripped is not None
+
+    def describe(self) -> str:
+        return (f"warm solve slowed to {self.tripped:.3g} s per iteration (limit "
+                f"{self.limit:.3g} s; stage {self.reference_stage}: {self.reference:.3g} s)")
 
 
 def _min_or_none(*values: float | None) -> float | None:
