@@ -23,7 +23,7 @@ ladder:
   print_level: 0
   stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
-  slow_warm_factor: 10.0     # a warm-multiplier solve whose iterations cost > 10x the previous
+  slow_warm_factor: 10.0     # a warm-multiplier solve whose mean s/iteration is > 10x the previous
   slow_warm_floor: 0.5       # stage's (and > 0.5 s each) is dropped for the cold retry; null: off
 seeding:
   strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)

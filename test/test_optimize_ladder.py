@@ -137,6 +137,8 @@ def _one_seed(robot, **ladder):
 
 
 def test_pace_guard_drops_slow_warm_starts_for_the_cold_retry(robot):
+    from traj_gen.optimize.ladder import _PaceGuard
+
     # A limit no iteration can meet: every warm-multiplier solve that needs more than the
     # guard's window is stopped by the guard and its stage is solved cold.
     settings, request = _one_seed(robot, slow_warm_factor=1e-9, slow_warm_floor=0.0)
@@ -147,7 +149,7 @@ def test_pace_guard_drops_slow_warm_starts_for_the_cold_retry(robot):
     assert dropped, [(s.index, s.iterations) for s in warm]
     for s in dropped:
         assert s.fallback_reason.startswith("warm solve slowed to"), s.fallback_reason
-        assert s.iterations >= 5 + 1  # the guard's window, then the cold solve
+        assert s.iterations >= _PaceGuard.MIN_ITERATIONS + 1  # the warm part, then cold
 
 
 def test_pace_guard_limit_has_a_floor_and_an_off_switch():

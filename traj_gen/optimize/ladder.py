@@ -15,9 +15,10 @@ retried once from the same primal point with cold multipliers (the fallback).
 
 Pace guard: a multiplier warm start can make every iteration far more expensive (measured on
 the biped turn's seed 1, stage 1: 16.6 s per iteration against 0.4-0.8 s in the stages around
-it, and the cold retry of the same stage 0.37 s). So a warm-multiplier solve whose last
-iterations cost more than ``slow_warm_factor`` times the previous stage's mean (and more than
-``slow_warm_floor`` s each) is stopped and the stage falls back to cold multipliers at once.
+it, and the cold retry of the same stage 0.37 s). So a warm-multiplier solve whose mean
+time per iteration (after 10 iterations) exceeds ``slow_warm_factor`` times the previous
+stage's mean (and ``slow_warm_floor`` s) is stopped and the stage falls back to cold
+multipliers at once.
 It needs a backend that calls the iteration callback (casadi); the NL-file backends ignore it.
 
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
@@ -235,13 +236,17 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
 
 
 class _PaceGuard:
-    """Trips when the mean of the last WINDOW iterations exceeds ``limit`` s each."""
+    """Trips when the attempt's mean time per iteration, after at least MIN_ITERATIONS,
+    exceeds ``limit`` s. The mean since the first iteration, not a short window: a warm
+    torque stage of the monopod has stretches of 10x slower iterations and still converges
+    (measured: a 5-iteration window tripped there and the cold retry then hit max_iter)."""
 
-    WINDOW = 5
+    MIN_ITERATIONS = 10
 
     def __init__(self, limit: float, reference: float, reference_stage: int) -> None:
         self.limit, self.reference, self.reference_stage = limit, reference, reference_stage
-        self.stamps: list[float] = []
+        self.first: float | None = None
+        self.count = 0
         self.tripped: float | None = None  # the s per iteration that tripped it
 
     @classmethod
@@ -254,14 +259,16 @@ class _PaceGuard:
         return cls(limit, reference, previous.index)
 
     def tick(self) -> bool:
-        """Called once per iteration; True stops the solve."""
+        """Called once per iteration (the first call is iteration 0); True stops the solve."""
         now = time.monotonic()
-        self.stamps.append(now)
-        if len(self.stamps) <= self.WINDOW:
-            return False
-        mean = (now - self.stamps[-self.WINDOW - 1]) / self.WINDOW
-        if mean > self.limit:
-            self.tripped = mean
+        if self.first is None:
+            self.first = now
+        else:
+            self.count += 1
+        if self.tripped is None and self.count >= self.MIN_ITERATIONS:
+            mean = (now - self.first) / self.count
+            if mean > self.limit:
+                self.tripped = mean
         return self.tripped is not None
 
     def describe(self) -> str:
