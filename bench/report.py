@@ -122,6 +122,9 @@ def summarize_case(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "objective_min": min((r["final_objective"] for r in ok
                               if r.get("final_objective") is not None), default=None),
         "residuals": residuals, "time_split": _time_split(runs),
+        "fallbacks": [{"seed": r.get("seed"), "stage": st.get("index"),
+                       "reason": st.get("fallback_reason")} for r in runs
+                      for st in r.get("stages") or [] if st.get("fallback_reason")],
         "failures": [{"seed": r.get("seed"), "status": r.get("status"),
                       "failed_in": r.get("failed_in"),
                       "message": (r.get("message") or "")[:300]} for r in runs
@@ -444,6 +447,10 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
                 L += ["Max verification residuals over successful seeds: " + ", ".join(
                     f"{k} {_f(v['max'], '.1e')} (tol {_f(v['tol'], '.0e')})"
                     for k, v in s["residuals"].items()), ""]
+            if s.get("fallbacks"):  # results from before the field have none
+                L += ["Cold fallbacks: " + "; ".join(
+                    f"seed {f['seed']} stage {f['stage']}: {f['reason']}"
+                    for f in s["fallbacks"]), ""]
             if s["failures"]:
                 L += ["Failures: " + "; ".join(
                     f"seed {f['seed']}: {f['status']}"

@@ -16,15 +16,15 @@ ladder:
     time: true
     torque: true
   warm_extra:                # Ipopt options used with multiplier warm starts
-    warm_start_bound_push: 1.0e-9
-    warm_start_mult_bound_push: 1.0e-9
+    warm_start_bound_push: 1.0e-6   # 1e-9 made factorizations 3-7x slower: formulation.md
+    warm_start_mult_bound_push: 1.0e-6
     mu_init: 1.0e-4
   ipopt_extra: {}
   print_level: 0
   stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
   slow_warm_factor: 10.0     # a warm-multiplier solve whose mean s/iteration is > 10x the previous
-  slow_warm_floor: 0.5       # stage's (and > 0.5 s each) is dropped for the cold retry; null: off
+  slow_warm_grace: 60.0      # stage's, judged after 60 s, is dropped for the cold retry; null: off
 seeding:
   strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)
   rate_range: 1.0            # |dq| range of the uniform strategy (SI per s)

@@ -141,7 +141,7 @@ def test_pace_guard_drops_slow_warm_starts_for_the_cold_retry(robot):
 
     # A limit no iteration can meet: every warm-multiplier solve that needs more than the
     # guard's window is stopped by the guard and its stage is solved cold.
-    settings, request = _one_seed(robot, slow_warm_factor=1e-9, slow_warm_floor=0.0)
+    settings, request = _one_seed(robot, slow_warm_factor=1e-9, slow_warm_grace=0.0)
     traj = plan(replace(request, final_eps=1.0), settings=settings, robot=robot)
     assert traj.success and traj.verification["passed"], traj.verification["failed"]
     warm = [s for s in traj.stages[1:] if settings.ladder.warm_multipliers[s.objective_name]]
@@ -152,15 +152,24 @@ def test_pace_guard_drops_slow_warm_starts_for_the_cold_retry(robot):
         assert s.iterations >= _PaceGuard.MIN_ITERATIONS + 1  # the warm part, then cold
 
 
-def test_pace_guard_limit_has_a_floor_and_an_off_switch():
+def test_pace_guard_limit_grace_and_off_switch():
+    import time
+
     from traj_gen.optimize.ladder import _PaceGuard
     from traj_gen.trajectory import StageStats
 
     previous = StageStats(2, 10.0, "time", "solved", True, 100, 20.0, 1.0, 0.0)
-    assert _PaceGuard.after(previous, LadderConfig()).limit == pytest.approx(2.0)  # 10 x 0.2 s
-    assert _PaceGuard.after(previous, LadderConfig(slow_warm_floor=5.0)).limit == 5.0
+    guard = _PaceGuard.after(previous, LadderConfig())
+    assert guard.limit == pytest.approx(2.0) and guard.grace == 60.0  # 10 x 0.2 s
     assert _PaceGuard.after(previous, LadderConfig(slow_warm_factor=None)) is None
     assert _PaceGuard.after(replace(previous, iterations=0), LadderConfig()) is None
+    for grace, trips in ((0.0, True), (1e9, False)):  # every iteration is over a 0 s limit
+        guard = _PaceGuard(0.0, 0.2, 2, grace=grace)
+        ticks = []
+        for _ in range(_PaceGuard.MIN_ITERATIONS + 1):
+            time.sleep(1e-3)
+            ticks.append(guard.tick())
+        assert ticks[-1] is trips and not any(ticks[:-1])
 
 
 class _WarmRunsOutOfTime:

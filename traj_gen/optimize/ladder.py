@@ -17,9 +17,12 @@ Pace guard: a multiplier warm start can make every iteration far more expensive 
 the biped turn's seed 1, stage 1: 16.6 s per iteration against 0.4-0.8 s in the stages around
 it, and the cold retry of the same stage 0.37 s). So a warm-multiplier solve whose mean
 time per iteration (after 10 iterations) exceeds ``slow_warm_factor`` times the previous
-stage's mean (and ``slow_warm_floor`` s) is stopped and the stage falls back to cold
+stage's mean is stopped and the stage falls back to cold
 multipliers at once.
 It needs a backend that calls the iteration callback (casadi); the NL-file backends ignore it.
+It judges a solve only after ``slow_warm_grace`` s (60): at biped N = 30 a stage of 0.8 s
+iterations after one of 0.08 s tripped a factor of 10, and the cold retry took 1437
+iterations, more than the warm solve could have cost.
 
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
@@ -68,7 +71,7 @@ class LadderConfig:
     warm_multipliers: dict[str, bool] = field(
         default_factory=lambda: {"initialize": False, "time": True, "torque": False})
     warm_extra: dict[str, Any] = field(default_factory=lambda: {
-        "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4})
+        "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6, "mu_init": 1e-4})
     ipopt_extra: dict[str, Any] = field(default_factory=dict)
     print_level: int = 0
     # Wall-time cap of each stage, s, its fallback solve included (None: only the request's
@@ -76,10 +79,10 @@ class LadderConfig:
     stage_time_limit: float | None = None
     # Ask the solver for its timing statistics (StageStats.linear_algebra_time).
     timing_statistics: bool = False
-    # The pace guard (module docstring); None turns it off. The floor keeps the noise of
-    # millisecond iterations on small problems from tripping it.
+    # The pace guard (module docstring); None turns it off. It judges a warm solve only
+    # after slow_warm_grace s: on small problems a wrong trip costs more than it can save.
     slow_warm_factor: float | None = 10.0
-    slow_warm_floor: float = 0.5  # s per iteration
+    slow_warm_grace: float = 60.0  # s
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> LadderConfig:
@@ -243,8 +246,10 @@ class _PaceGuard:
 
     MIN_ITERATIONS = 10
 
-    def __init__(self, limit: float, reference: float, reference_stage: int) -> None:
+    def __init__(self, limit: float, reference: float, reference_stage: int,
+                 grace: float = 0.0) -> None:
         self.limit, self.reference, self.reference_stage = limit, reference, reference_stage
+        self.grace = grace
         self.first: float | None = None
         self.count = 0
         self.tripped: float | None = None  # the s per iteration that tripped it
@@ -255,8 +260,8 @@ class _PaceGuard:
         if cfg.slow_warm_factor is None or previous.iterations <= 0:
             return None
         reference = previous.wall_time / previous.iterations
-        limit = max(cfg.slow_warm_factor * reference, cfg.slow_warm_floor)
-        return cls(limit, reference, previous.index)
+        return cls(cfg.slow_warm_factor * reference, reference, previous.index,
+                   cfg.slow_warm_grace)
 
     def tick(self) -> bool:
         """Called once per iteration (the first call is iteration 0); True stops the solve."""
@@ -265,7 +270,8 @@ class _PaceGuard:
             self.first = now
         else:
             self.count += 1
-        if self.tripped is None and self.count >= self.MIN_ITERATIONS:
+        if self.tripped is None and self.count >= self.MIN_ITERATIONS \
+                and now - self.first >= self.grace:
             mean = (now - self.first) / self.count
             if mean > self.limit:
                 self.tripped = mean
