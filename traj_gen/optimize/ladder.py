@@ -14,15 +14,14 @@ passed too when the policy for that stage's objective says so; if such a stage f
 retried once from the same primal point with cold multipliers (the fallback).
 
 Pace guard: a multiplier warm start can make every iteration far more expensive (measured on
-the biped turn's seed 1, stage 1: 16.6 s per iteration against 0.4-0.8 s in the stages around
-it, and the cold retry of the same stage 0.37 s). So a warm-multiplier solve whose mean
-time per iteration (after 10 iterations) exceeds ``slow_warm_factor`` times the previous
-stage's mean is stopped and the stage falls back to cold
-multipliers at once.
-It needs a backend that calls the iteration callback (casadi); the NL-file backends ignore it.
-It judges a solve only after ``slow_warm_grace`` s (60): at biped N = 30 a stage of 0.8 s
-iterations after one of 0.08 s tripped a factor of 10, and the cold retry took 1437
-iterations, more than the warm solve could have cost.
+the biped turn's seed 1, stage 1, with the old 1e-9 bound pushes: 16.6 s per iteration
+against 0.4-0.8 s in the stages around it, and 0.37 s for the cold retry of the same stage).
+So a warm-multiplier solve whose mean time per iteration exceeds ``slow_warm_factor`` times
+the previous stage's mean is stopped and the stage falls back to cold multipliers at once. It
+judges a solve only after 10 iterations and ``slow_warm_grace`` s (60): at biped N = 30 a
+stage of 0.8 s iterations after one of 0.08 s tripped a factor of 10, and the cold retry took
+1437 iterations, more than the warm solve could have cost. It needs a backend that calls the
+iteration callback (casadi); the NL-file backends ignore it.
 
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
