@@ -47,6 +47,9 @@ class StageStats:
     linear_algebra_time: float | None = None
     # Why the warm-multiplier solve was dropped for the cold one ("" when it was not).
     fallback_reason: str = ""
+    # Where the iterations went (optimize/iteration_profile.py: ms per iteration, mu,
+    # regularization, factorizations, step sizes); {} when the backend kept no trace.
+    profile: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass

@@ -44,6 +44,7 @@ import pyomo.environ as pe
 from traj_gen.errors import Cancelled
 from traj_gen.optimize.backends import SolveOptions, WarmStart
 from traj_gen.optimize.costs import WEIGHTS, objective_value
+from traj_gen.optimize.iteration_profile import summarize
 from traj_gen.trajectory import StageStats
 
 
@@ -82,6 +83,11 @@ class LadderConfig:
     # after slow_warm_grace s: on small problems a wrong trip costs more than it can save.
     slow_warm_factor: float | None = 10.0
     slow_warm_grace: float = 60.0  # s
+    # Raw Ipopt options per kind of stage, over everything above: STAGE_KINDS name the
+    # stages of one objective, and "final" the last stage (applied after its objective's).
+    stage_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # Keep every iteration's trace and summarize it per stage (StageStats.profile).
+    trace_iterations: bool = True
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> LadderConfig:
@@ -90,7 +96,24 @@ class LadderConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown ladder options {unknown}")
+        kinds = sorted(set(data.get("stage_options") or {}) - set(STAGE_KINDS))
+        if kinds:
+            raise ValueError(f"ladder.stage_options: unknown stage kinds {kinds}; allowed: "
+                             f"{list(STAGE_KINDS)}")
         return cls(**data)
+
+    def options_for(self, stage: Stage, final: bool, warm_multipliers: bool) -> dict[str, Any]:
+        """The raw Ipopt options of one solve of ``stage``, over SolveOptions' named fields."""
+        extra = dict(self.ipopt_extra)
+        if warm_multipliers:
+            extra.update(self.warm_extra)
+        extra.update(self.stage_options.get(stage.objective) or {})
+        if final:
+            extra.update(self.stage_options.get("final") or {})
+        return extra
+
+
+STAGE_KINDS = ("initialize", "time", "torque", "final")
 
 
 def schedule(cfg: LadderConfig) -> list[Stage]:
@@ -193,16 +216,14 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                     progress(stats[-1])
                 return LadderResult(stats, False, f"seed {seed}: time limit reached before "
                                     f"stage {st.index} (eps = {st.eps:g})", fallbacks)
-            extra = dict(cfg.ipopt_extra)
-            if mult:
-                extra.update(cfg.warm_extra)
+            extra = cfg.options_for(st, final, mult)
             pace = _PaceGuard.after(stats[-1], cfg) if mult and stats else None
             opts = SolveOptions(
                 tol=cfg.tol, max_iter=cfg.max_iter_first if st.index == 0 else cfg.max_iter,
                 max_wall_time=cap_s, mu_strategy=cfg.mu_strategy,
                 print_level=cfg.print_level, extra=extra, warm_start_multipliers=mult,
                 iteration_callback=None if should_stop is None and pace is None else callback,
-                timing_statistics=cfg.timing_statistics)
+                timing_statistics=cfg.timing_statistics, trace_iterations=cfg.trace_iterations)
             res = backend.solve(problem.m, opts, warm if mult else None)
             results.append(res)
             if stop():
@@ -221,7 +242,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 eval_time=_sum_or_none(r.eval_time for r in results),
                 solver_time=_sum_or_none(r.solver_time for r in results),
                 linear_algebra_time=_sum_or_none(r.linear_algebra_time for r in results),
-                fallback_reason=warm_failure if len(results) > 1 else "")
+                fallback_reason=warm_failure if len(results) > 1 else "",
+                profile=summarize(r.trace for r in results if r.trace))
             # Out of time is not a bad warm start: a cold retry would only spend more of it.
             if ok or attempt == len(attempts) - 1 or res.status == "time_limit":
                 break

@@ -51,6 +51,13 @@ def map_ipopt_status(raw: str) -> str:
     return _IPOPT_STATUS.get(raw, "error")
 
 
+# What an iteration trace holds (SolveResult.trace): the wall time of each iteration (s),
+# the barrier parameter, the Hessian regularization delta_w Ipopt had to add (0 when the
+# inertia was right at once), the primal and dual step sizes, the infeasibilities and the
+# number of KKT factorizations (each inertia correction costs one more).
+TRACE_KEYS = ("time", "mu", "regularization", "alpha_pr", "alpha_du", "inf_pr", "inf_du",
+              "factorizations")
+
 IterationCallback = Callable[[int, float, float], "bool | None"]
 
 
@@ -82,6 +89,9 @@ class SolveOptions:
     # Ask the solver for its timing statistics, so the result can tell linear algebra apart
     # (SolveResult.linear_algebra_time). Off by default: the timers cost a few per cent.
     timing_statistics: bool = False
+    # Record every iteration (SolveResult.trace): wall time, mu, regularization, step
+    # sizes and the KKT factorizations it took. Backends that cannot leave the trace empty.
+    trace_iterations: bool = False
 
     def ipopt_options(self, warm_multipliers: bool) -> dict[str, Any]:
         """The raw Ipopt option dict these settings stand for."""
@@ -138,6 +148,8 @@ class SolveResult:
     eval_breakdown: dict[str, float] = field(default_factory=dict)
     linear_algebra_time: float | None = None  # only with SolveOptions.timing_statistics
     timing: dict[str, float] = field(default_factory=dict)  # Ipopt's timing statistics, s
+    # Per iteration (SolveOptions.trace_iterations), equal-length lists keyed by TRACE_KEYS.
+    trace: dict[str, list[float]] = field(default_factory=dict)
 
 
 @runtime_checkable

@@ -11,8 +11,10 @@ Each solve() only reads parameter values, bounds and the initial point from Pyom
 from __future__ import annotations
 
 import logging
+import math
 import os
 import tempfile
+import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -22,6 +24,7 @@ import numpy as np
 import pyomo.environ as pe
 
 from traj_gen.optimize.backends.base import (
+    TRACE_KEYS,
     ModelIndex,
     SolveOptions,
     SolveResult,
@@ -31,7 +34,7 @@ from traj_gen.optimize.backends.base import (
     violations_from_values,
 )
 from traj_gen.optimize.backends.pyomo_converter import CasadiNLP, convert
-from traj_gen.optimize.backends.solver_log import parse_solver_log
+from traj_gen.optimize.backends.solver_log import factorizations_per_iteration, parse_solver_log
 
 log = logging.getLogger(__name__)
 
@@ -40,10 +43,12 @@ _EVAL_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "nlp_g
 
 
 class _IterationHook(ca.Callback):
-    """Forwards Ipopt's per-iteration callback to a Python function (obj, inf_pr).
+    """Forwards Ipopt's per-iteration callback to a Python function (obj, inf_pr), and
+    stamps the wall time of every iteration (the iteration trace).
 
-    Installed only into solvers built for options that carry an ``iteration_callback``;
-    the target function and the bounds it measures against are swapped in per solve."""
+    Installed only into solvers built for options that carry an ``iteration_callback`` or
+    ask for a trace; the target function and the bounds it measures against are swapped in
+    per solve."""
 
     def __init__(self, nx: int, ng: int, np_: int) -> None:
         ca.Callback.__init__(self)
@@ -53,6 +58,7 @@ class _IterationHook(ca.Callback):
         self.lbg = np.zeros(ng)
         self.ubg = np.zeros(ng)
         self.count = 0
+        self.stamps: list[float] = []
         self.construct("iteration_hook", {})
 
     def get_n_in(self) -> int:
@@ -71,6 +77,7 @@ class _IterationHook(ca.Callback):
         return ca.Sparsity.dense(self._shapes[ca.nlpsol_out(i)], 1)
 
     def eval(self, arg: list) -> list:
+        self.stamps.append(time.perf_counter())
         if self.target is None:
             return [0]
         g = np.asarray(arg[2]).ravel()
@@ -158,21 +165,27 @@ class CasadiBackend:
         if use_mult:
             args["lam_x0"], args["lam_g0"] = warm.lam_x, warm.lam_g
 
-        hook = options.iteration_callback is not None
+        hook = options.iteration_callback is not None or options.trace_iterations
         timing_file = None
-        if options.timing_statistics:
-            # CasADi's Ipopt prints its timing statistics only to a journal file. A file per
-            # solve means a solver object per solve: milliseconds, the derivatives are shared.
+        if options.timing_statistics or options.trace_iterations:
+            # CasADi's Ipopt prints its timing statistics and the factorizations of each
+            # iteration only to a journal file (level 6 for the latter: about 5 kB per
+            # iteration, whatever the problem size). A file per solve means a solver object
+            # per solve: milliseconds, the derivatives are shared.
             fd, timing_file = tempfile.mkstemp(prefix="traj_gen_ipopt_", suffix=".log")
             os.close(fd)
-            options = replace(options, extra={**options.extra, "output_file": timing_file,
-                                              "file_print_level": 3,
-                                              "print_timing_statistics": "yes"})
+            journal: dict[str, Any] = {"output_file": timing_file,
+                                       "file_print_level": 6 if options.trace_iterations else 3}
+            if options.timing_statistics:
+                journal["print_timing_statistics"] = "yes"
+            options = replace(options, extra={**options.extra, **journal})
         solver = self._solver(options, use_mult, hook)
         if hook and self._hook is not None:
             self._hook.target, self._hook.sense = options.iteration_callback, nlp.sense
             self._hook.lbg, self._hook.ubg, self._hook.count = lbg, ubg, 0
+            self._hook.stamps = []
 
+        start = time.perf_counter()
         with Stopwatch() as sw:
             try:
                 sol = solver(**args)
@@ -184,11 +197,16 @@ class CasadiBackend:
         if self._hook is not None:
             self._hook.target = None
         timing = None
+        factorizations: list[int] = []
         if timing_file is not None:
             self._solvers = {k: v for k, v in self._solvers.items() if v is not solver}
             del solver  # closes the journal file
-            timing = parse_solver_log(Path(timing_file).read_text(errors="replace"))
+            text = Path(timing_file).read_text(errors="replace")
+            timing = parse_solver_log(text) if options.timing_statistics else None
+            factorizations = factorizations_per_iteration(text)
             Path(timing_file).unlink(missing_ok=True)
+        trace = (_trace(stats, self._hook.stamps if self._hook is not None else [], start,
+                        factorizations) if options.trace_iterations else {})
 
         if sol is not None:
             x = np.asarray(sol["x"]).ravel()
@@ -214,7 +232,24 @@ class CasadiBackend:
             solver_time=float(total) if total is not None else sw.elapsed,
             eval_breakdown=breakdown,
             linear_algebra_time=timing.linear_algebra_time if timing is not None else None,
-            timing=timing.timing if timing is not None else {})
+            timing=timing.timing if timing is not None else {}, trace=trace)
+
+
+def _trace(stats: dict[str, Any], stamps: list[float], start: float,
+           factorizations: list[int]) -> dict[str, list[float]]:
+    """The iteration trace (base.TRACE_KEYS) from CasADi's per-iteration record, the hook's
+    time stamps (one per iteration, iteration 0 included) and the journal's factorization
+    counts. Iteration 0 has no step: its time is the setup before it."""
+    its = stats.get("iterations") or {}
+    n = len(its.get("mu", []))
+    times = [b - a for a, b in zip([start, *stamps], stamps, strict=False)]
+    columns = {"time": times, "mu": its.get("mu", []),
+               "regularization": its.get("regularization_size", []),
+               "alpha_pr": its.get("alpha_pr", []), "alpha_du": its.get("alpha_du", []),
+               "inf_pr": its.get("inf_pr", []), "inf_du": its.get("inf_du", []),
+               "factorizations": [0, *factorizations]}  # the journal counts from iteration 0's step
+    return {k: [float(v) for v in columns[k][:n]] + [math.nan] * (n - len(columns[k][:n]))
+            for k in TRACE_KEYS}
 
 
 def _safe_stats(solver: Any) -> dict[str, Any]:

@@ -78,3 +78,22 @@ def parse_solver_log(text: str) -> SolverLog:
         la = sum(parts) if parts else None
     out.linear_algebra_time = la
     return out
+
+
+_ITERATION_START = "*** Beginning Iteration"
+_FACTORIZATIONS_RE = re.compile(r"Number of trial factorizations performed:\s*(\d+)")
+
+
+def factorizations_per_iteration(text: str) -> list[int]:
+    """KKT factorizations of each iteration's step, from a journal written at print level
+    >= 6 (Ipopt prints the count after each primal-dual solve; a second-order correction or
+    a restoration step adds its own). Entry k is the step taken from iteration k."""
+    counts: list[int] = []
+    for line in text.splitlines():
+        if line.startswith(_ITERATION_START):
+            counts.append(0)
+        elif counts:
+            m = _FACTORIZATIONS_RE.match(line)
+            if m:
+                counts[-1] += int(m.group(1))
+    return counts
