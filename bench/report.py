@@ -64,6 +64,26 @@ def _stage_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+PROFILE_COLUMNS = ("ms_per_iteration", "factorizations_per_iteration", "regularized_share",
+                   "max_lg_rg", "max_lg_mu", "median_alpha_pr", "degenerate_share",
+                   "degenerate_time_share")
+
+
+def _profile_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per stage, medians over seeds of StageStats.profile (traj_gen/optimize/
+    iteration_profile.py), beside the stage's iterations and wall time."""
+    rows: dict[int, list[dict[str, Any]]] = defaultdict(list)
+    for r in runs:
+        for st in r.get("stages") or []:
+            if st.get("profile"):
+                rows[int(st["index"])].append(st)
+    return [{"index": i, "eps": ss[0].get("eps"), "objective_name": ss[0].get("objective_name"),
+             "seeds": len(ss), "iterations_median": med([x.get("iterations") for x in ss]),
+             "wall_median_s": med([x.get("wall_time") for x in ss]),
+             **{k: med([(x.get("profile") or {}).get(k) for x in ss]) for k in PROFILE_COLUMNS}}
+            for i, ss in sorted(rows.items())]
+
+
 def _time_split(runs: list[dict[str, Any]]) -> dict[str, Any]:
     """Per-iteration split over every solve of these runs (sums, so long stages weigh more)."""
     calls = [c for r in runs for s in r.get("stages") or [] for c in s.get("calls") or []]
@@ -116,6 +136,9 @@ def summarize_case(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "plan_median_s": med(plan_ok),
         "ladder_median_all_s": med([r.get("ladder_s") for r in runs]),
         "iterations_median": med([r.get("iterations") for r in ok]),
+        "ms_per_iteration_median": med([1e3 * r["ladder_s"] / r["iterations"] for r in ok
+                                        if r.get("iterations") and r.get("ladder_s")]),
+        "iteration_profile": _profile_table(runs),
         "build_median_s": med([(r.get("build_problem_s") or 0) + (r.get("prepare_s") or 0)
                                for r in runs if r.get("prepare_s") is not None]),
         "objective_median": med([r.get("final_objective") for r in ok]),
@@ -150,6 +173,11 @@ def _ratio_rows(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
             "iteration_ratio_median": med(it)}
 
 
+def _headline(s: dict[str, Any]) -> dict[str, Any]:
+    return {k: s.get(k) for k in ("n", "successes", "ladder_median_s", "iterations_median",
+                                  "ms_per_iteration_median", "seeds")}
+
+
 def summarize(runs: list[dict[str, Any]], meta: dict[str, Any]) -> dict[str, Any]:
     cases: dict[str, dict[str, dict[str, Any]]] = defaultdict(dict)
     groups: dict[str, dict[str, str]] = defaultdict(dict)
@@ -175,8 +203,19 @@ def summarize(runs: list[dict[str, Any]], meta: dict[str, Any]) -> dict[str, Any
             row.update(group=group, backend=backend, cone=cone, pyramid=pyr,
                        cone_faster_pct=None if tr is None else 100.0 * (1.0 - tr))
             ratios["cone_vs_pyramid"].append(row)
+    ratios["settings"] = []
     for case, per in sorted(cases.items()):
+        for label in sorted(per):
+            base = label.split("@")[0]
+            if "@" in label and base in per:
+                row = _ratio_rows(per[label], per[base])
+                row.update(case=case, backend=base, variant=label.split("@", 1)[1],
+                           variant_summary=_headline(per[label]),
+                           default_summary=_headline(per[base]))
+                ratios["settings"].append(row)
         for backend in sorted(per):
+            if "@" in backend:
+                continue
             if backend != "casadi" and "casadi" in per:
                 row = _ratio_rows(per[backend], per["casadi"])
                 row.update(case=case, backend=backend)
@@ -482,6 +521,9 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
     L += _table(["case", "backend", "iterations", "ms/iter (wall)", "eval ms/iter",
                  "internal ms/iter", "LA ms/iter", "outside ms/iter", "eval % of solver"], rows)
 
+    L += _render_settings(summ)
+    L += _render_iteration_profile(summ)
+
     r = summ["ratios"]
     L += ["## Ratios", "", "These should hold across machines (same seeds, same run).", ""]
     L += ["Cone vs pyramid (ladder time cone/pyramid per seed, median; seeds where both "
@@ -547,6 +589,64 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
           "Cases, seeds, caps and targets: bench/cases.yaml. Per-job logs and records: "
           f"bench/results/{meta['run_id']}/ (not meant for git).", ""]
     return "\n".join(L)
+
+
+def _render_settings(summ: dict[str, Any]) -> list[str]:
+    """Today's settings (config/solver.yaml) against a named variant on the same seeds."""
+    rows = summ["ratios"].get("settings") or []
+    if not rows:
+        return []
+    L = ["## Settings compared", "",
+         "Each case run with config/solver.yaml (\"today\") and with a bench/settings/ variant, "
+         "same seeds, same run. Ladder times are medians over the successful seeds; the "
+         "speedup is the median over seeds both solved of variant time / today's time.", ""]
+    body = []
+    for x in rows:
+        a, b = x["default_summary"], x["variant_summary"]
+        body.append([x["case"], x["variant"],
+                     f"{a['successes']}/{a['n']} vs {b['successes']}/{b['n']}",
+                     f"{_f(a['ladder_median_s'])} vs {_f(b['ladder_median_s'])}",
+                     f"{_f(a['iterations_median'], '.0f')} vs {_f(b['iterations_median'], '.0f')}",
+                     f"{_f(a['ms_per_iteration_median'], '.0f')} vs "
+                     f"{_f(b['ms_per_iteration_median'], '.0f')}",
+                     _f(x["time_ratio_median"], ".2f"), _f(x["iteration_ratio_median"], ".2f")])
+    L += _table(["case", "variant", "success (today vs variant)", "median ladder s",
+                 "median iterations", "ms/iteration", "speedup (variant/today time)",
+                 "iterations variant/today"], body)
+    return L
+
+
+def _render_iteration_profile(summ: dict[str, Any]) -> list[str]:
+    """Where the iterations went, per case, settings and stage."""
+    L = ["## Where the iterations went", "",
+         "Per stage, medians over seeds of the iteration traces (StageStats.profile, "
+         "traj_gen/optimize/iteration_profile.py): ms per iteration (median iteration), KKT "
+         "factorizations per iteration (1 = the inertia was right at once; each correction "
+         "adds one), share of iterations whose Hessian was regularized, the largest lg(rg) "
+         "and lg(mu), the median primal step, and the share of iterations (and of the "
+         "stage's time) that were degenerate: more than 2 factorizations or a step below "
+         "0.01.", ""]
+    rows = []
+    for case, per in summ["cases"].items():
+        for label, s in per.items():
+            for p in s.get("iteration_profile") or []:
+                rows.append([case, label, str(p["index"]), _f(p["eps"], ".0e"),
+                             str(p["objective_name"]), _f(p["iterations_median"], ".0f"),
+                             _f(p["wall_median_s"]), _f(p["ms_per_iteration"], ".0f"),
+                             _f(p["factorizations_per_iteration"], ".2f"),
+                             _f(None if p["regularized_share"] is None
+                                else 100 * p["regularized_share"], ".0f"),
+                             _f(p["max_lg_rg"], ".1f"), _f(p["max_lg_mu"], ".1f"),
+                             _f(p["median_alpha_pr"], ".2g"),
+                             _f(None if p["degenerate_share"] is None
+                                else 100 * p["degenerate_share"], ".0f"),
+                             _f(None if p["degenerate_time_share"] is None
+                                else 100 * p["degenerate_time_share"], ".0f")])
+    if not rows:
+        return [*L, "No iteration traces in this run.", ""]
+    return L + _table(["case", "settings", "stage", "eps", "objective", "iterations", "wall s",
+                       "ms/iter", "fact./iter", "regularized %", "max lg(rg)", "max lg(mu)",
+                       "median step", "degenerate %", "degenerate time %"], rows)
 
 
 def write_markdown(result: dict[str, Any], path: str | Path,

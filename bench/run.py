@@ -163,6 +163,8 @@ def plan_jobs(cfg: dict[str, Any], args: argparse.Namespace, workdir: Path
                 key = f"build:{b['robot']}:N{b['nodes']}:{friction}:{rep}"
                 setup.append({**spec, "kind": "build", "key": key, "friction": friction,
                               "rep": rep, "caps": build_caps})
+    variants = list(args.settings or ["default"])
+    settings_files = {v: settings_file(v) for v in variants if v != "default"}
     first, prereq, after = [], [], []
     selected = [c for c in cfg["cases"] if not args.cases or c["name"] in args.cases]
     for case in selected:
@@ -179,14 +181,27 @@ def plan_jobs(cfg: dict[str, Any], args: argparse.Namespace, workdir: Path
         for backend in case_backends:
             for seed in (seeds if args.seeds else
                          (case.get("backend_seeds") or {}).get(backend, seeds)):
-                key = f"solve:{case['name']}:{backend}:{seed}"
-                job = {**common, "kind": "solve", "key": key, "backend": backend,
-                       "seed": int(seed), "save_dir": str(workdir / "traj"),
-                       "file_stem": safe(key)}
-                (after if needs else first).append(job)
+                for variant in variants:
+                    label = backend if variant == "default" else f"{backend}@{variant}"
+                    key = f"solve:{case['name']}:{label}:{seed}"
+                    job = {**common, "kind": "solve", "key": key, "backend": backend,
+                           "seed": int(seed), "save_dir": str(workdir / "traj"),
+                           "file_stem": safe(key)}
+                    if variant != "default":
+                        job.update(variant=variant, settings_file=str(settings_files[variant]))
+                    (after if needs else first).append(job)
     mark_sampled(cfg, args, first + after)
     phases = [setup + first, prereq, after]
     return [p for p in phases if p], {"backends": backends, "build": build_caps, **caps}
+
+
+def settings_file(variant: str) -> Path:
+    """bench/settings/<variant>.yaml: a whole ladder section to run the cases with."""
+    path = BENCH / "settings" / f"{variant}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in (BENCH / "settings").glob("*.yaml"))
+        raise SystemExit(f"--settings: no {path}; allowed: default, {', '.join(known)}")
+    return path
 
 
 def profile_choice(cfg: dict[str, Any], args: argparse.Namespace
@@ -320,6 +335,8 @@ class Runner:
         keep = ("kind", "key", "case", "group", "backend", "seed", "robot", "task", "nodes",
                 "friction", "rep", "caps", "request", "profile", "sampled", "overrides")
         rec.update({k: spec[k] for k in keep if k in spec})
+        if spec.get("variant"):  # the report tells the settings apart by this label
+            rec.update(backend=f"{spec['backend']}@{spec['variant']}", variant=spec["variant"])
         rec.update(process_wall_s=wall, returncode=proc.returncode, started_at=started,
                    commit=commit,
                    loadavg_before=load0, loadavg_after=_loadavg(),
@@ -439,6 +456,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--cases", nargs="+", help="only these cases (names in cases.yaml)")
     p.add_argument("--backends", nargs="+", help="only these backends")
     p.add_argument("--seeds", nargs="+", type=int, help="override every case's seeds")
+    p.add_argument("--settings", nargs="+", metavar="VARIANT",
+                   help="solver settings to run each case with: 'default' (config/solver.yaml)"
+                        " and/or a bench/settings/<VARIANT>.yaml, e.g. legacy (default: default)")
     p.add_argument("--profile", help="CASE, 'slowest' or 'none' (default: cases.yaml)")
     p.add_argument("--prereq-search", nargs="*", default=[], metavar="DIR",
                    help="more folders where runner looks for solved prerequisites")

@@ -35,6 +35,8 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -265,6 +267,7 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
     from traj_gen.errors import SolveFailed
     from traj_gen.model import load_robot
     from traj_gen.optimize.backends import get_backend
+    from traj_gen.optimize.ladder import LadderConfig
     from traj_gen.optimize.planner import PlannerSettings, plan
     from traj_gen.runner import request_key
     rec: dict[str, Any] = {"import_s": time.perf_counter() - t}
@@ -288,6 +291,9 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
     rec["load_robot_s"] = time.perf_counter() - t
 
     base = PlannerSettings.load()
+    if spec.get("settings_file"):  # a named variant (bench/settings/): its whole ladder
+        ladder = yaml.safe_load(Path(spec["settings_file"]).read_text())["ladder"]
+        base = replace(base, ladder=LadderConfig.from_dict(ladder))
     settings = replace(base, ladder=replace(base.ladder, timing_statistics=True,
                                             stage_time_limit=spec["caps"].get("stage_s")))
     backend = RecordingBackend(get_backend(request.backend))
