@@ -94,3 +94,19 @@ def test_stage_options_apply_per_kind_of_stage_and_last_to_the_final_stage() -> 
     assert cfg.options_for(Stage(0, 1e3, "initialize"), False, False)["tol"] == 1e-6
     with pytest.raises(ValueError, match=r"unknown stage kinds \['warm'\].*allowed"):
         LadderConfig.from_dict({"stage_options": {"warm": {}}})
+
+
+def test_robot_section_merges_over_the_ladder(tmp_path, monkeypatch) -> None:
+    from traj_gen.optimize.planner import PlannerSettings
+
+    (tmp_path / "solver.yaml").write_text(
+        "ladder:\n  tol: 1.0e-6\n  stage_options: {torque: {tol: 1.0e-4}}\n"
+        "robots:\n  biped:\n    ladder:\n      stage_options: {initialize: {mu_strategy: "
+        "monotone}}\n")
+    monkeypatch.setenv("TRAJ_GEN_CONFIG", str(tmp_path))
+    biped = PlannerSettings.load(robot="biped").ladder
+    assert biped.stage_options == {"torque": {"tol": 1e-4},
+                                   "initialize": {"mu_strategy": "monotone"}}
+    assert PlannerSettings.load(robot="monopod").ladder.stage_options == {
+        "torque": {"tol": 1e-4}}
+    assert PlannerSettings.load().ladder.tol == 1e-6

@@ -41,14 +41,33 @@ class PlannerSettings:
     verify: VerifyTolerances = field(default_factory=VerifyTolerances)
 
     @classmethod
-    def load(cls, overrides: dict[str, Any] | None = None) -> PlannerSettings:
+    def load(cls, overrides: dict[str, Any] | None = None,
+             robot: str | None = None) -> PlannerSettings:
+        """config/solver.yaml with ``overrides`` over its top-level sections; for ``robot``,
+        its ``robots.<robot>.ladder`` section is merged over the ladder (a setting measured
+        to help one robot and hurt the other lives there, not in the ladder itself)."""
         data = solver_settings()
         data.update(overrides or {})
+        ladder = dict(data.get("ladder") or {})
+        robots = data.get("robots") or {}
+        if robot is not None and robot in robots:
+            ladder = merge_settings(ladder, (robots[robot] or {}).get("ladder") or {})
         seeding = dict(data.get("seeding") or {})
-        return cls(ladder=LadderConfig.from_dict(data.get("ladder")),
+        return cls(ladder=LadderConfig.from_dict(ladder),
                    seeding=str(seeding.get("strategy", "consistent")),
                    rate_range=float(seeding.get("rate_range", 1.0)),
                    verify=VerifyTolerances.from_dict(data.get("verify")))
+
+
+def merge_settings(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``over`` merged into ``base``, mappings key by key (stage_options.initialize...)."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge_settings(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def load_robot_model(name: str) -> Any:
@@ -83,7 +102,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     from traj_gen.optimize.problem_size import problem_size
 
     request.validate()
-    settings = settings or PlannerSettings.load()
+    settings = settings or PlannerSettings.load(robot=request.robot)
     cfg = LadderConfig(**{**settings.ladder.__dict__, "final_eps": request.final_eps})
     t_start = time.monotonic()
     deadline = t_start + request.time_limit if request.time_limit > 0 else None

@@ -199,7 +199,7 @@ class PlannerNode(Node):
 
         def solve(req: Any) -> Trajectory:
             return plan(req, progress=counting, should_stop=stopping,
-                        settings=self.solver_settings())
+                        settings=self.solver_settings(req.robot))
 
         def solve_prerequisite(pre: Any) -> Trajectory:
             solving["label"] = solve_label(pre)
@@ -317,8 +317,9 @@ class PlannerNode(Node):
             goal_handle.abort()
         return result
 
-    def solver_settings(self) -> Any:
-        """PlannerSettings with the solver_overrides_yaml parameter applied (None = defaults)."""
+    def solver_settings(self, robot: str | None = None) -> Any:
+        """PlannerSettings with the solver_overrides_yaml parameter applied, for ``robot``
+        (None = defaults: plan() then loads the robot's own)."""
         import yaml
 
         from traj_gen.optimize.planner import PlannerSettings
@@ -329,7 +330,7 @@ class PlannerNode(Node):
         overrides = yaml.safe_load(text)
         if not isinstance(overrides, dict):
             raise InvalidRequest("solver_overrides_yaml", "must be a YAML mapping")
-        return PlannerSettings.load(overrides)
+        return PlannerSettings.load(overrides, robot=robot)
 
     def _stage_count(self, final_eps: float) -> int:
         try:
