@@ -202,3 +202,53 @@ def test_a_warm_solve_out_of_time_is_not_retried_cold(robot):
     [attempt] = info.value.attempts
     assert [s.status for s in attempt.stages] == ["solved", "time_limit"]
     assert attempt.stages[1].solves == 1 and attempt.stages[1].fallback_reason == ""
+
+
+class _Recording:
+    """The real backend; remembers each solve's options."""
+
+    def __init__(self, backend):
+        self.inner, self.name, self.options = backend, backend.name, []
+
+    def __getattr__(self, attr):
+        return getattr(self.inner, attr)
+
+    def solve(self, model, options, warm=None):
+        self.options.append(options)
+        return self.inner.solve(model, options, warm)
+
+
+def test_a_first_solve_that_slows_down_is_retried_with_its_fallback_options(robot):
+    from traj_gen.optimize.backends import get_backend
+
+    # A limit no iteration can meet: stage 0 is stopped right after its reference
+    # iterations and solved again, cold, with the fallback options of its kind.
+    settings, request = _one_seed(robot, slow_start_factor=1e-9, slow_start_grace=0.0,
+                                  fallback_options={"initialize": {"mu_strategy": "monotone"}})
+    backend = _Recording(get_backend("casadi"))
+    traj = plan(replace(request, final_eps=10.0), settings=settings, robot=robot,
+                backend=backend)
+    assert traj.success and traj.verification["passed"], traj.verification["failed"]
+    first = traj.stages[0]
+    assert first.solves == 2 and "its first 10 iterations" in first.fallback_reason
+    guarded, retry = backend.options[:2]
+    assert guarded.extra.get("mu_strategy") != "monotone"
+    assert retry.extra["mu_strategy"] == "monotone" and not retry.warm_start_multipliers
+    assert all(s.solves == 1 for s in traj.stages[1:])  # time stages have no fallback options
+
+
+def test_self_paced_guard_judges_against_its_own_first_iterations():
+    import time
+
+    from traj_gen.optimize.ladder import _PaceGuard
+
+    assert _PaceGuard.self_paced(LadderConfig(slow_start_factor=None)) is None
+    n = _PaceGuard.MIN_ITERATIONS
+    for later, trips in ((8e-3, True), (1e-3, False)):
+        guard = _PaceGuard.self_paced(LadderConfig(slow_start_factor=3.0, slow_start_grace=0.0))
+        ticks = [guard.tick()]  # iteration 0
+        for k in range(2 * n):
+            time.sleep(1e-3 if k < n else later)
+            ticks.append(guard.tick())
+        assert guard.reference is not None and guard.limit == pytest.approx(3 * guard.reference)
+        assert ticks[-1] is trips and not any(ticks[:n + 1])

@@ -11,7 +11,14 @@ unphysically short and the cap then makes the torque stages (nearly) infeasible.
 
 Warm start: every stage starts from the previous stage's primal point. Multipliers are
 passed too when the policy for that stage's objective says so; if such a stage fails, it is
-retried once from the same primal point with cold multipliers (the fallback).
+retried once from the same primal point with cold multipliers (the fallback), and with the
+``fallback_options`` of its objective if it has any. An objective with fallback options is
+retried even when its first solve was cold (stage 0: its options are the measured fast
+ones, its fallback the robust ones; config/solver.yaml says which and why).
+
+Per-stage settings: ``stage_options`` give each kind of stage (its objective, and "final"
+for the last one) its own Ipopt options, over the ladder-wide ones: an intermediate stage
+only has to hand the next one a good start, so it need not be solved to the final tol.
 
 Pace guard: a multiplier warm start can make every iteration far more expensive (measured on
 the biped turn's seed 1, stage 1, with the old 1e-9 bound pushes: 16.6 s per iteration
@@ -21,7 +28,11 @@ the previous stage's mean is stopped and the stage falls back to cold multiplier
 judges a solve only after 10 iterations and ``slow_warm_grace`` s (60): at biped N = 30 a
 stage of 0.8 s iterations after one of 0.08 s tripped a factor of 10, and the cold retry took
 1437 iterations, more than the warm solve could have cost. It needs a backend that calls the
-iteration callback (casadi); the NL-file backends ignore it.
+iteration callback (casadi); the NL-file backends ignore it. A first solve with fallback
+options has no previous stage to compare with: its own first 10 iterations are the reference
+(``slow_start_factor``, ``slow_start_grace``). Measured on the biped's stage 0 at N = 100:
+iterations of 0.23-0.29 s for the first 40, then 1.3-1.8 s once the adaptive barrier update
+went degenerate (../shared/notes/solver-speed.md).
 
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
@@ -43,7 +54,7 @@ import pyomo.environ as pe
 
 from traj_gen.errors import Cancelled
 from traj_gen.optimize.backends import SolveOptions, WarmStart
-from traj_gen.optimize.costs import WEIGHTS, objective_value
+from traj_gen.optimize.costs import OBJECTIVES, WEIGHTS, objective_value
 from traj_gen.optimize.iteration_profile import summarize
 from traj_gen.trajectory import StageStats
 
@@ -86,6 +97,14 @@ class LadderConfig:
     # Raw Ipopt options per kind of stage, over everything above: STAGE_KINDS name the
     # stages of one objective, and "final" the last stage (applied after its objective's).
     stage_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # Per objective, Ipopt options of the retry of a failed first solve (cold, from the
+    # same primal point). A kind listed here is retried even without warm multipliers, and
+    # its first solve is pace-guarded against its own first iterations: stopped when its
+    # mean s/iteration after them exceeds slow_start_factor x theirs, judged after
+    # slow_start_grace s (None: off).
+    fallback_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    slow_start_factor: float | None = 3.0
+    slow_start_grace: float = 30.0  # s
     # Keep every iteration's trace and summarize it per stage (StageStats.profile).
     trace_iterations: bool = True
 
@@ -96,10 +115,11 @@ class LadderConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown ladder options {unknown}")
-        kinds = sorted(set(data.get("stage_options") or {}) - set(STAGE_KINDS))
-        if kinds:
-            raise ValueError(f"ladder.stage_options: unknown stage kinds {kinds}; allowed: "
-                             f"{list(STAGE_KINDS)}")
+        for key, allowed in (("stage_options", STAGE_KINDS), ("fallback_options", OBJECTIVES)):
+            kinds = sorted(set(data.get(key) or {}) - set(allowed))
+            if kinds:
+                raise ValueError(f"ladder.{key}: unknown stage kinds {kinds}; allowed: "
+                                 f"{list(allowed)}")
         return cls(**data)
 
     def options_for(self, stage: Stage, final: bool, warm_multipliers: bool) -> dict[str, Any]:
@@ -195,11 +215,16 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         use_mult = bool(cfg.warm_multipliers.get(st.objective, False)) and warm is not None \
             and warm.has_multipliers
         snap = _snapshot(problem.m)
-        attempts = [use_mult, False] if use_mult else [False]
+        fallback = dict(cfg.fallback_options.get(st.objective) or {})
+        # (warm multipliers?, fallback options?) per solve: a failed first solve is retried
+        # once, cold and with the stage kind's fallback options.
+        attempts = [(use_mult, False)]
+        if use_mult or fallback:
+            attempts.append((False, bool(fallback)))
         results: list[Any] = []
-        warm_failure = ""  # why the warm attempt failed; reported if the cold one ran
+        first_failure = ""  # why the first solve failed; reported if the retry ran
         stage_t0 = time.monotonic()
-        for attempt, mult in enumerate(attempts):
+        for attempt, (mult, use_fallback) in enumerate(attempts):
             remaining = None if deadline is None else deadline - time.monotonic()
             stage_left = None if cfg.stage_time_limit is None else (
                 cfg.stage_time_limit - (time.monotonic() - stage_t0))
@@ -217,7 +242,14 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 return LadderResult(stats, False, f"seed {seed}: time limit reached before "
                                     f"stage {st.index} (eps = {st.eps:g})", fallbacks)
             extra = cfg.options_for(st, final, mult)
-            pace = _PaceGuard.after(stats[-1], cfg) if mult and stats else None
+            if use_fallback:
+                extra.update(fallback)
+            if mult and stats:
+                pace = _PaceGuard.after(stats[-1], cfg)
+            elif attempt == 0 and fallback:
+                pace = _PaceGuard.self_paced(cfg)
+            else:
+                pace = None
             opts = SolveOptions(
                 tol=cfg.tol, max_iter=cfg.max_iter_first if st.index == 0 else cfg.max_iter,
                 max_wall_time=cap_s, mu_strategy=cfg.mu_strategy,
@@ -230,9 +262,9 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 raise Cancelled(f"stopped during stage {st.index} (eps = {st.eps:g})")
             cv = float(max(res.constraint_violation, res.bound_violation))
             ok = stage_ok(res.status, cv, final, cfg) and np.isfinite(cv)
-            if mult and not ok:
-                warm_failure = pace.describe() if pace is not None and pace.tripped \
-                    else f"warm solve ended '{res.status}'"
+            if attempt == 0 and not ok:
+                first_failure = pace.describe() if pace is not None and pace.tripped \
+                    else f"{'warm' if mult else 'first'} solve ended '{res.status}'"
             s = StageStats(
                 index=st.index, eps=st.eps, objective_name=st.objective, status=res.status,
                 success=ok, iterations=sum(int(r.iterations or 0) for r in results),
@@ -242,7 +274,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 eval_time=_sum_or_none(r.eval_time for r in results),
                 solver_time=_sum_or_none(r.solver_time for r in results),
                 linear_algebra_time=_sum_or_none(r.linear_algebra_time for r in results),
-                fallback_reason=warm_failure if len(results) > 1 else "",
+                fallback_reason=first_failure if len(results) > 1 else "",
                 profile=summarize(r.trace for r in results if r.trace))
             # Out of time is not a bad warm start: a cold retry would only spend more of it.
             if ok or attempt == len(attempts) - 1 or res.status == "time_limit":
@@ -267,10 +299,11 @@ class _PaceGuard:
 
     MIN_ITERATIONS = 10
 
-    def __init__(self, limit: float, reference: float, reference_stage: int,
-                 grace: float = 0.0) -> None:
+    def __init__(self, limit: float | None, reference: float | None, reference_stage: int,
+                 grace: float = 0.0, factor: float | None = None) -> None:
         self.limit, self.reference, self.reference_stage = limit, reference, reference_stage
         self.grace = grace
+        self.factor = factor  # self-paced: limit = factor x this solve's first iterations
         self.first: float | None = None
         self.count = 0
         self.tripped: float | None = None  # the s per iteration that tripped it
@@ -284,6 +317,14 @@ class _PaceGuard:
         return cls(cfg.slow_warm_factor * reference, reference, previous.index,
                    cfg.slow_warm_grace)
 
+    @classmethod
+    def self_paced(cls, cfg: LadderConfig) -> _PaceGuard | None:
+        """The guard of a solve with nothing before it to compare with (stage 0): its own
+        first MIN_ITERATIONS set the reference (None: off)."""
+        if cfg.slow_start_factor is None:
+            return None
+        return cls(None, None, -1, cfg.slow_start_grace, cfg.slow_start_factor)
+
     def tick(self) -> bool:
         """Called once per iteration (the first call is iteration 0); True stops the solve."""
         now = time.monotonic()
@@ -291,14 +332,24 @@ class _PaceGuard:
             self.first = now
         else:
             self.count += 1
-        if self.tripped is None and self.count >= self.MIN_ITERATIONS \
-                and now - self.first >= self.grace:
+        if self.limit is None and self.count == self.MIN_ITERATIONS:
+            assert self.factor is not None
+            self.reference = (now - self.first) / self.count
+            self.limit = self.factor * self.reference
+            self.first, self.count = now, 0  # judge what comes after the reference
+            return False
+        if self.limit is not None and self.tripped is None \
+                and self.count >= self.MIN_ITERATIONS and now - self.first >= self.grace:
             mean = (now - self.first) / self.count
             if mean > self.limit:
                 self.tripped = mean
         return self.tripped is not None
 
     def describe(self) -> str:
+        if self.factor is not None:
+            return (f"solve slowed to {self.tripped:.3g} s per iteration (limit "
+                    f"{self.limit:.3g} s: {self.factor:g}x its first {self.MIN_ITERATIONS} "
+                    f"iterations, {self.reference:.3g} s)")
         return (f"warm solve slowed to {self.tripped:.3g} s per iteration (limit "
                 f"{self.limit:.3g} s; stage {self.reference_stage}: {self.reference:.3g} s)")
 
