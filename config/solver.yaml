@@ -6,8 +6,10 @@ ladder:
   final_eps: 1.0e-4          # overridden by the request's final_eps
   torque_switch_eps: 1.0     # J_time while eps > this, then J_torque with the time cap
   time_cap_factor: 2.0       # (3.39): sum h <= factor * duration of the previous stage
-  tol: 1.0e-6                # Ipopt tol (thesis Chapter 4)
-  mu_strategy: adaptive      # halved the first stage in the prototype
+  tol: 1.0e-6                # Ipopt tol (thesis Chapter 4); intermediate stages: stage_options
+  mu_strategy: adaptive      # monopod N=50 stage 0: 32/32 iterations (seeds 0/1) vs monotone's
+                             # 94/347; biped N=30: 128 vs 234. It degenerates on the biped at
+                             # N=100 (741 vs 510): fallback_options, slow_start_factor below
   max_iter_first: 3000
   max_iter: 1500
   feasibility_tol: 1.0e-6    # stage success rule: max violation at an acceptable/max_iter point
@@ -25,6 +27,16 @@ ladder:
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
   slow_warm_factor: 10.0     # a warm-multiplier solve whose mean s/iteration is > 10x the previous
   slow_warm_grace: 60.0      # stage's, judged after 60 s, is dropped for the cold retry; null: off
+  stage_options:             # raw Ipopt options per kind of stage (docs/formulation.md)
+    time: {tol: 1.0e-4}      # an intermediate stage only hands the next one its start: monopod
+    torque: {tol: 1.0e-4}    # N=50, seeds 0/1: 833 -> 497 and 974 -> 556 iterations, same optima
+    final: {tol: 1.0e-6}     # the last stage is solved to the thesis's tol
+  fallback_options:          # the retry of a failed first solve (cold, same start)
+    initialize: {mu_strategy: monotone}  # biped N=100 stage 0, seed 0: 510 iterations, where
+                             # adaptive drove mu to 1e5 and took 741 iterations of 1.3-1.8 s
+  slow_start_factor: 3.0     # stage 0 is stopped for that retry when its mean s/iteration after
+  slow_start_grace: 30.0     # its first 10 exceeds 3x theirs (judged after 30 s); null: off
+  trace_iterations: true     # StageStats.profile: where the iterations went (no measurable cost)
 seeding:
   strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)
   rate_range: 1.0            # |dq| range of the uniform strategy (SI per s)
