@@ -1,0 +1,122 @@
+"""One plan with ladder overrides, printed stage by stage with its iteration profile: the
+tool behind the settings in config/solver.yaml (bench/findings.md lists the runs).
+
+    python bench/sweep.py --robot biped --task steady-state --speed 2 --nodes 100 --seed 0 \\
+        --extras '{horizon: 1.0, swing_height: 0.05}' --final-eps 1000 \\
+        --ladder '{mu_strategy: monotone}' --tag s0-monotone
+
+``--ladder`` is YAML merged over config/solver.yaml's ladder (for the request's robot);
+``--final-eps 1000`` runs stage 0 alone. Each run appends one JSON line (stages, their
+profiles and every solve's iteration trace) to ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class _Tracing:
+    """The real backend; keeps every solve's iteration trace."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner, self.name, self.traces = inner, inner.name, []
+
+    def prepare(self, model: Any, index: Any = None) -> None:
+        self.inner.prepare(model, index)
+
+    def solve(self, model: Any, options: Any, warm: Any = None) -> Any:
+        result = self.inner.solve(model, options, warm)
+        self.traces.append(result.trace)
+        return result
+
+
+def _line(s: Any) -> str:
+    p = s.profile
+    return (f"  stage {s.index} eps {s.eps:7.0e} {s.objective_name[:6]:6s} {s.status:10s} "
+            f"it {s.iterations:5d} {s.wall_time:7.1f} s  ms/it {p.get('ms_per_iteration', 0):5.0f}"
+            f"  fact/it {p.get('factorizations_per_iteration', 0):4.2f}"
+            f"  lg(mu) {p.get('max_lg_mu', float('nan')):4.1f}"
+            f"  step {p.get('median_alpha_pr', float('nan')):.2g}"
+            f"  degenerate {100 * p.get('degenerate_time_share', 0):3.0f} %  "
+            f"{s.fallback_reason}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="monopod")
+    ap.add_argument("--task", default="monopod-hop")
+    ap.add_argument("--friction", default="cone")
+    ap.add_argument("--mu", type=float, default=0.2)
+    ap.add_argument("--nodes", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--speed", type=float, default=None)
+    ap.add_argument("--extras", default="{}", help="task parameters (YAML)")
+    ap.add_argument("--ladder", default="{}", help="ladder overrides (YAML)")
+    ap.add_argument("--settings", default="default",
+                    help="the ladder to start from: default (config/solver.yaml) or a "
+                         "bench/settings/<name>.yaml, e.g. legacy")
+    ap.add_argument("--final-eps", type=float, default=1e-4)
+    ap.add_argument("--stage-limit", type=float, default=None, help="s per stage")
+    ap.add_argument("--tag", default="")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "sweeps.jsonl"))
+    a = ap.parse_args()
+
+    from traj_gen.errors import SolveFailed
+    from traj_gen.optimize.backends import get_backend
+    from traj_gen.optimize.ladder import LadderConfig
+    from traj_gen.optimize.planner import PlannerSettings, merge_settings, plan
+    from traj_gen.request import PlanRequest
+
+    req = PlanRequest(robot=a.robot, task=a.task, friction=a.friction, mu=a.mu, nodes=a.nodes,
+                      seeds=[a.seed], max_seed_attempts=1, final_eps=a.final_eps,
+                      backend="casadi", target_speed=a.speed, extras=yaml.safe_load(a.extras))
+    base = PlannerSettings.load(robot=a.robot)
+    start = asdict(base.ladder)
+    if a.settings != "default":
+        start = yaml.safe_load((ROOT / "bench" / "settings" / f"{a.settings}.yaml")
+                               .read_text())["ladder"]
+    over = yaml.safe_load(a.ladder) or {}
+    ladder = LadderConfig.from_dict(merge_settings(start, over))
+    settings = replace(base, ladder=replace(ladder, stage_time_limit=a.stage_limit))
+    backend = _Tracing(get_backend("casadi"))
+    t0 = time.perf_counter()
+    ok, msg, stages, timings = False, "", [], {}
+    try:
+        traj = plan(req, progress=lambda s: print(_line(s), flush=True), settings=settings,
+                    backend=backend)
+        ok, stages, timings = True, traj.stages, traj.request.get("timings", {})
+        msg = f"verified={traj.verification['passed']}"
+    except SolveFailed as exc:
+        msg = str(exc)[:300]
+        stages, timings = (exc.attempts[0].stages if exc.attempts else []), exc.timings
+    iterations = sum(s.iterations for s in stages)
+    ladder_s = sum(s.wall_time for s in stages)
+    print(f"RESULT {a.tag}: {a.robot} {a.task} N={a.nodes} seed {a.seed}: ok={ok}, ladder "
+          f"{ladder_s:.1f} s, {iterations} iterations, {1e3 * ladder_s / max(iterations, 1):.0f}"
+          f" ms/iteration, prepare {timings.get('prepare_s', 0):.1f} s; {msg}", flush=True)
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    with open(a.out, "a") as fh:
+        fh.write(json.dumps({
+            "tag": a.tag, "args": vars(a), "ok": ok, "ladder_s": ladder_s,
+            "iterations": iterations, "wall_s": time.perf_counter() - t0, "message": msg,
+            "loadavg": os.getloadavg(), "timings": timings,
+            "stages": [asdict(s) for s in stages], "traces": backend.traces}, default=str)
+            + "\n")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
