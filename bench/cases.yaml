@@ -29,7 +29,7 @@ full:
     - {name: biped-steady-2ms, caps: biped, backends: [casadi],
        request: {robot: biped, task: steady-state, target_speed: 2.0, friction: cone, mu: 0.2,
                  nodes: 100, final_eps: 1.0e-4, extras: {horizon: 1.0, swing_height: 0.05}},
-       seeds: [0]}
+       seeds: [0, 1]}
     # Prerequisite (the 2 m/s gait's apex) resolved through traj_gen.runner: first from a
     # successful biped-steady-2ms run of this benchmark, else solved once in its own process
     # (not counted in the turn's times).

@@ -153,10 +153,10 @@ def plan_jobs(cfg: dict[str, Any], args: argparse.Namespace, workdir: Path
     build_caps = {"stage_s": None, "run_s": None, "hard_s": 900.0 if cfg["mode"] == "full"
                   else 120.0}
     setup: list[dict[str, Any]] = []
-    for robot in cfg.get("derive", []):
+    for robot in ([] if args.only_solves else cfg.get("derive", [])):
         setup.append({"kind": "derive", "key": f"derive:{robot}", "robot": robot,
                       "caps": build_caps})
-    for b in cfg.get("build", []):
+    for b in ([] if args.only_solves else cfg.get("build", [])):
         for friction in b.get("frictions", ["cone"]):
             for rep in range(int(b.get("repeats", 1))):
                 spec = {k: v for k, v in b.items() if k not in ("frictions", "repeats")}
@@ -460,6 +460,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="solver settings to run each case with: 'default' (config/solver.yaml)"
                         " and/or a bench/settings/<VARIANT>.yaml, e.g. legacy (default: default)")
     p.add_argument("--profile", help="CASE, 'slowest' or 'none' (default: cases.yaml)")
+    p.add_argument("--only-solves", action="store_true",
+                   help="skip the derivation and model-build timings (the cases' solves only)")
     p.add_argument("--prereq-search", nargs="*", default=[], metavar="DIR",
                    help="more folders where runner looks for solved prerequisites")
     p.add_argument("--out-dir", default=str(BENCH / "results"))
