@@ -11,14 +11,22 @@
   <maintainer email="traj-gen@example.org">traj_gen maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <depend>rclpy</depend>
+  <!-- One colcon package (CMakeLists.txt): it also builds the traj_gen_msgs interfaces
+       (msg_defs/) and, where tf2_msgs is missing, upstream's tf2 messages (third_party/). -->
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>ament_cmake_python</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+
+  <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
-  <depend>trajectory_msgs</depend>
-  <depend>visualization_msgs</depend>
-  <depend>builtin_interfaces</depend>
-  <depend>traj_gen_msgs</depend>
+  <depend>action_msgs</depend>
+  <depend>tf2_msgs</depend>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosidl_default_runtime</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -26,7 +34,9 @@
 
   <test_depend>python3-pytest</test_depend>
 
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
   <export>
-    <build_type>ament_python</build_type>
+    <build_type>ament_cmake</build_type>
   </export>
 </package>

@@ -23,11 +23,7 @@ setup(
     description="Contact-implicit trajectory optimization of 3D legged robots for ROS 2.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={
-        "console_scripts": [
-            "planner_node = traj_gen.ros.planner_node:main",
-            "stitcher_node = traj_gen.ros.stitcher_node:main",
-            "traj-gen = traj_gen.cli:main",
-        ],
-    },
+    # The console scripts (planner_node, stitcher_node, traj-gen) are in setup.cfg, where both
+    # pip (`make setup`) and the colcon build (CMakeLists.txt, ament_python_install_package with
+    # SCRIPTS_DESTINATION) read them: one list for both installs.
 )

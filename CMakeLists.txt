@@ -1,0 +1,33 @@
+# traj_gen as one colcon package (build type ament_cmake): the interfaces and the Python package.
+#
+# Why one package: the repository root is the traj_gen package (package.xml, setup.py), and
+# colcon never looks for packages inside a package it has found, so msg_defs/ (traj_gen_msgs)
+# cannot be a colcon package of its own without moving the root's files (docs/ros.md, "Why one
+# colcon package"). The interface packages stay whole ament packages with their own names
+# and package.xml (traj_gen_msgs; tf2_msgs where it is missing): they are built here as CMake
+# subprojects, so their names, type names and type hashes are the same as when scripts/
+# bootstrap.sh builds them on their own (`cmake -S msg_defs`).
+cmake_minimum_required(VERSION 3.16)
+project(traj_gen)
+
+find_package(ament_cmake REQUIRED)
+find_package(ament_cmake_python REQUIRED)
+
+# The subprojects first: each must parse its own package.xml (ament_package_xml() in the
+# parent scope would make them take traj_gen's).
+add_subdirectory(msg_defs)
+# tf2_msgs is a dependency of a full ROS 2 install, but not among the PyPI wheels: build
+# upstream's message definitions (third_party/tf2_msgs) only where it is missing, so an
+# installed tf2_msgs is never shadowed.
+find_package(tf2_msgs QUIET)
+if(NOT tf2_msgs_FOUND)
+  message(STATUS "tf2_msgs not found: building it from third_party/tf2_msgs")
+  add_subdirectory(third_party/tf2_msgs)
+endif()
+
+ament_package_xml()
+# The Python package, with the console scripts of setup.cfg in lib/traj_gen (`ros2 run`).
+ament_python_install_package(${PROJECT_NAME} SCRIPTS_DESTINATION lib/${PROJECT_NAME})
+install(DIRECTORY config launch DESTINATION share/${PROJECT_NAME})
+
+ament_package()
