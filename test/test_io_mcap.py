@@ -104,7 +104,7 @@ def test_topics_and_timing(tmp_path):
         by_topic.setdefault(r.topic, []).append(r)
     assert {"/planner/joint_trajectory", "/planner/base_trajectory",
             "/planner/ground_reaction_forces", "/planner/wrench/foot", "/planner/markers",
-            "/planner/solve_stats", "/planner/request", "/tf", "/robot_description",
+            "/planner/solve_stats", "/planner/request", "/tf", "/tf_static", "/robot_description",
             "/traj_gen/trajectory_data"} == set(by_topic)
     jt = by_topic["/planner/joint_trajectory"][0].message
     assert jt["joint_names"] == ["hip", "knee"] and len(jt["points"]) == len(traj.t)
@@ -115,7 +115,12 @@ def test_topics_and_timing(tmp_path):
     tf = by_topic["/tf"]
     assert len(tf) == len(traj.t) and tf[-1].log_time - STAMP == round(traj.duration * 1e9)
     frames = [x["child_frame_id"] for x in tf[0].message["transforms"]]
-    assert frames == ["body", "thigh", "shank", "foot"]
+    assert frames == ["body", "thigh", "shank"]  # the moving frames
+    # the fixed ones once, at the start, on the latched /tf_static (as tf2 expects them)
+    (static,) = by_topic["/tf_static"]
+    assert static.log_time == STAMP
+    assert [(x["header"]["frame_id"], x["child_frame_id"])
+            for x in static.message["transforms"]] == [("shank", "foot")]
     stats = by_topic["/planner/solve_stats"][0].message
     assert stats["verified"] and stats["stage_count"] == 4 and stats["variables"] == 1234
     assert stats["iterations"] == sum(s.iterations for s in traj.stages)
@@ -167,16 +172,25 @@ def test_published_tf_through_the_urdf_is_the_model_kinematics(name):
     urdf = ET.fromstring(next(r for r in recs if r.topic == "/robot_description")
                          .message["data"])
     joint_of = {j.find("child").get("link"): j for j in urdf.iter("joint")}
+
+    def depth(link: str) -> int:  # joints from the URDF root (the base) down to ``link``
+        joint = joint_of.get(link)
+        return 0 if joint is None else 1 + depth(joint.find("parent").get("link"))
+
     com_in_link = {lk.get("name"): _xyz(lk.find("inertial/origin")) for lk in urdf.iter("link")
                    if lk.find("inertial") is not None}
     jt = next(r for r in recs if r.topic == "/planner/joint_trajectory").message
     column = {n: i for i, n in enumerate(jt["joint_names"])}
     tfs = [r for r in recs if r.topic == "/tf"]
+    (static,) = [r.message["transforms"] for r in recs if r.topic == "/tf_static"]
     assert len(tfs) == len(traj.t)
     poses_at: dict[int, dict] = {}
     for k, rec in enumerate(tfs):
         poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        for tf in rec.message["transforms"]:
+        # a TF consumer joins the fixed frames (/tf_static) to each instant's tree, parents
+        # first: the fixed ones hang below moving ones (feet) or the base (a hip link)
+        for tf in sorted(rec.message["transforms"] + static,
+                         key=lambda tf: depth(tf["child_frame_id"])):
             parent, child = tf["header"]["frame_id"], tf["child_frame_id"]
             trans = np.array([tf["transform"]["translation"][a] for a in "xyz"])
             rot = _matrix(tf["transform"]["rotation"])

@@ -25,6 +25,9 @@ from traj_gen.trajectory import StageStats, Trajectory
 DATA_FORMAT = "traj_gen.trajectory/1"
 DATA_TOPIC = "/traj_gen/trajectory_data"
 TF_TOPIC = "/tf"
+# Fixed frames (the joints of the tree that do not move) once per solution, latched, as tf2's
+# static broadcaster publishes them: RViz and tf2 listeners expect them there, not on /tf.
+TF_STATIC_TOPIC = "/tf_static"
 ROBOT_DESCRIPTION_TOPIC = "/robot_description"
 
 # Topic suffix (under the node's namespace, e.g. /planner) -> message type.
@@ -45,6 +48,7 @@ TYPES = {
     REQUEST: "traj_gen_msgs/msg/PlanRequest",
     WRENCH_PREFIX: "geometry_msgs/msg/WrenchStamped",
     TF_TOPIC: "tf2_msgs/msg/TFMessage",
+    TF_STATIC_TOPIC: "tf2_msgs/msg/TFMessage",
     ROBOT_DESCRIPTION_TOPIC: "std_msgs/msg/String",
     DATA_TOPIC: "std_msgs/msg/String",
 }
@@ -52,7 +56,7 @@ TYPES = {
 # Topics whose publishers use transient-local durability (latched: a late subscriber gets the
 # last solution). The per-instant topics (TF, wrenches, per-knot markers) are volatile.
 LATCHED = (JOINT_TRAJECTORY, BASE_TRAJECTORY, GRF, SOLVE_STATS, REQUEST,
-           ROBOT_DESCRIPTION_TOPIC, DATA_TOPIC)
+           ROBOT_DESCRIPTION_TOPIC, DATA_TOPIC, TF_STATIC_TOPIC)
 
 BASE_JOINT = "floating_base"
 CONE_HEIGHT = 0.08  # m, drawn height of a friction cone marker
@@ -409,17 +413,24 @@ def trajectory_records(traj: Trajectory, stamp_ns: int, namespace: str = "/plann
                                      "contacts": contacts}))
         records.append(rec(MARKERS, tn, {"markers": markers}))
 
-    # TF at every sample: world -> base, then the tree (joint transforms) down to the feet.
+    # TF: the fixed joints of the tree once on /tf_static (stamped at the start); at every
+    # sample world -> base, then the revolute joints down the legs on /tf.
+    def transform(tk: int, frame: Any, trans: np.ndarray, rot: np.ndarray) -> dict[str, Any]:
+        return {"header": _header(tk, frame.parent), "child_frame_id": frame.name,
+                "transform": {"translation": _vec(trans), "rotation": _quat(rot)}}
+
+    t_start = at(traj.t[0])
+    records.append(rec(TF_STATIC_TOPIC, t_start, {"transforms": [
+        transform(t_start, frame, trans, rot)
+        for frame, trans, rot in frames.local_transforms(traj.q[0]) if not frame.joint]}))
     for k in range(len(traj.t)):
         tk = at(traj.t[k])
         q = traj.q[k]
         transforms = [{"header": _header(tk), "child_frame_id": frames.base, "transform": {
             "translation": _vec(q[[ci["x"], ci["y"], ci["z"]]]),
             "rotation": _quat(frames.base_rotation(q))}}]
-        for frame, trans, rot in frames.local_transforms(q):
-            transforms.append({"header": _header(tk, frame.parent),
-                               "child_frame_id": frame.name,
-                               "transform": {"translation": _vec(trans), "rotation": _quat(rot)}})
+        transforms += [transform(tk, frame, trans, rot)
+                       for frame, trans, rot in frames.local_transforms(q) if frame.joint]
         records.append(rec(TF_TOPIC, tk, {"transforms": transforms}))
 
     records.sort(key=lambda r: r.log_time)  # stable: ties keep the order above

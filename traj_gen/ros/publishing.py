@@ -3,7 +3,9 @@
 QoS: the trajectory topics (see traj_gen.io.messages.LATCHED) are reliable and
 transient-local, so a subscriber that joins late still gets the last solution; the per-knot
 ground reaction forces keep the last ``GRF_DEPTH`` knots (all knots of one solution share
-``header.stamp``). TF, wrenches and markers describe one instant each: reliable, volatile.
+``header.stamp``). The fixed frames on /tf_static are latched too (as tf2's static broadcaster
+does: depth 1, transient local). TF, wrenches and markers describe one instant each: reliable,
+volatile.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ def qos_for(topic: str) -> QoSProfile:
     suffix = topic.rsplit("/", 1)[-1]
     if topic.endswith("/" + layout.GRF):
         return GRF_QOS
-    if topic in (layout.ROBOT_DESCRIPTION_TOPIC, layout.DATA_TOPIC) or suffix in layout.LATCHED:
+    if topic in layout.LATCHED or suffix in layout.LATCHED:  # global topics by their name
         return LATCHED_QOS
     return STREAM_QOS
 
