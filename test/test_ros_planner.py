@@ -27,6 +27,7 @@ from traj_gen.io.mcap_io import iter_raw, read_records, read_trajectory  # noqa:
 from traj_gen.ros import convert  # noqa: E402
 from traj_gen.ros.planner_node import PlannerNode  # noqa: E402
 from traj_gen.ros.publishing import GRF_QOS, LATCHED_QOS  # noqa: E402
+from traj_gen.ros.solve_queue import Job  # noqa: E402
 
 
 class Graph:
@@ -164,10 +165,43 @@ def test_bad_input_gets_a_clear_error_and_the_node_keeps_serving(graph):
     assert graph.call(graph.plan, req, timeout=20.0).success
 
 
-def test_a_second_request_while_busy_is_refused(graph):
-    assert graph.planner._busy.acquire(blocking=False)  # a solve in progress
+def _occupy(planner) -> threading.Event:
+    """Keep the planner's queue busy (as a long solve would) until the event is set."""
+    release = threading.Event()
+    planner.queue.submit(Job(work=lambda: release.wait(60.0), label="a long solve"))
+    return release
+
+
+def test_a_service_request_waits_its_turn_within_its_time_limit(graph):
+    # Ready in the library, so its turn takes no solve.
+    req = hop_request()
+    request = graph.planner.build_request(req.request)
+    tid = trajectory_id(request.to_dict())
+    graph.planner.deliver(fake_hop(), tid, graph.planner.library.path_for(request.task, tid),
+                          None, served=False)
+
+    release = _occupy(graph.planner)
     try:
-        response = graph.call(graph.plan, hop_request(), timeout=20.0)
+        # Waits longer than its time limit: answered when the limit passes, nothing solved.
+        asked = time.monotonic()
+        late = graph.call(graph.plan, hop_request(time_limit=1.0), timeout=20.0)
+        took = time.monotonic() - asked
+        assert not late.success and late.message.startswith("time_limit: 1 s passed"), late.message
+        assert "waited" in late.message and "nothing was solved" in late.message
+        assert 1.0 <= took < 3.0
+        # A bad field is named at once, not after the wait.
+        bad = graph.call(graph.plan, hop_request(nodes=2), timeout=5.0)
+        assert not bad.success and "nodes" in bad.message
+        # Within its limit: it waits, gets its turn when the running one ends, and is served.
+        future = graph.plan.call_async(hop_request(time_limit=30.0))
+        time.sleep(1.0)
+        assert not future.done()
     finally:
-        graph.planner._busy.release()
-    assert not response.success and response.message.startswith("busy")
+        release.set()
+    deadline = time.monotonic() + 20.0
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    response = future.result()
+    assert response.success, response.message
+    assert "served from the library" in response.message and "waited" in response.message
+    assert response.trajectory_id == tid

@@ -134,9 +134,11 @@ def test_gait_solve_is_streamed_labelled_and_cancellable(tmp_path):
         assert handle.accepted
         assert wait_for(feedback, 1, timeout=240.0), "no stage of the gait finished"
         assert feedback[0][0] == "prerequisite steady-state" and feedback[0][1].stage == 0
-        # the node is busy with the gait: a second request is refused, not interleaved
-        busy = graph.call(graph.plan, biped_request("turn", turn_angle=TURN_DEG), timeout=20.0)
-        assert busy.message.startswith("busy"), busy.message
+        # the node is busy with the gait: a second request waits its turn (never interleaved)
+        # and, its time limit passed while waiting, says so
+        late = graph.call(graph.plan, biped_request("turn", turn_angle=TURN_DEG, time_limit=1.0),
+                          timeout=20.0)
+        assert late.message.startswith("time_limit: 1 s passed"), late.message
         asked = time.monotonic()
         _wait(handle.cancel_goal_async(), 10.0)
         result = _wait(handle.get_result_async(), 60.0)

@@ -4,13 +4,20 @@ Interfaces (docs/ros.md has the full table):
   service ~/plan               traj_gen_msgs/srv/PlanTrajectory
   action  ~/plan_trajectory    traj_gen_msgs/action/PlanTrajectory (feedback per stage, cancel)
   topics  ~/joint_trajectory, ~/base_trajectory, ~/ground_reaction_forces, ~/wrench/<foot>,
-          ~/markers, ~/solve_stats, ~/request, /tf (when tf2_msgs is installed),
-          /robot_description, /traj_gen/trajectory_data
+          ~/markers, ~/solve_stats, ~/request, /tf and /tf_static (tf2_msgs: scripts/
+          bootstrap.sh or the colcon build makes it where it is missing), /robot_description,
+          /traj_gen/trajectory_data
 
 The node is thin: it parses the request, calls traj_gen.optimize.planner.plan, converts and
-records. Solves run in the executor's worker threads (reentrant callback group with a
-MultiThreadedExecutor), so the node stays responsive; one lock makes sure two requests are
-never interleaved (the second is refused with "busy").
+records. Requests are solved one at a time, first come first served (traj_gen.ros.solve_queue):
+a request with a bad field is answered at once; every other one waits its turn in a FIFO queue
+of at most ``max_queue`` waiting requests (a further one is refused, "queue full: ..."). The
+solves run in the queue's worker thread. The service and action callbacks are coroutines that
+wait for their job without holding an executor thread (``_next_wakeup``), so waiting clients,
+cancel requests and new goals are all served while a solve runs. A waiting goal gets feedback
+with its place in the line and can be canceled (it leaves the line); a service request that
+waits longer than its time limit is answered with how long it waited, and a request that gets
+its turn solves with what is left of its time limit.
 
 Acceleration, deceleration and turn need the apex of a steady-state gait. Unless the request
 names one (extras ``apex`` / ``apex_from``), traj_gen.prerequisites resolves it inside the same
@@ -36,10 +43,12 @@ from traj_gen_msgs.srv import PlanTrajectory
 
 from traj_gen import prerequisites
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed, TrajGenError
+from traj_gen.io import messages as layout
 from traj_gen.io.library import DEFAULT_FOLDER, Library, trajectory_id
 from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info
 from traj_gen.ros import convert
 from traj_gen.ros.publishing import SolutionPublisher
+from traj_gen.ros.solve_queue import Job, QueueFull, SolveQueue
 from traj_gen.trajectory import Trajectory
 
 NODE_NAME = "planner"
@@ -88,6 +97,19 @@ def _param_key(task: str) -> str:
     return task.replace("-", "_")
 
 
+class _NextWakeup:
+    """Awaiting this gives the executor thread back; the coroutine goes on at the executor's
+    next wake-up (rclpy re-runs unfinished tasks each time it wakes: on any ROS event, the
+    queue's guard condition or the node's tick timer)."""
+
+    def __await__(self) -> Any:
+        yield
+
+
+QUEUED = "queued"  # Feedback.solve while a goal waits
+TICK = 0.25  # s: how often waiting callbacks look at their time limit at the latest
+
+
 class PlannerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -100,13 +122,27 @@ class PlannerNode(Node):
         self.declare_parameter("max_seed_attempts", 5)
         self.declare_parameter("animate", True)  # play TF/wrench/markers in real time
         self.declare_parameter("solver_overrides_yaml", "")  # PlannerSettings overrides
+        self.declare_parameter("max_queue", 4)  # requests that may wait behind the running one
         for task in task_names():
             self.declare_parameter(f"default_nodes.{_param_key(task)}", 0)  # 0 = core default
 
-        self._busy = threading.Lock()
+        max_queue = int(self.param("max_queue"))
+        if max_queue < 0:
+            raise InvalidRequest("max_queue", f"must be >= 0 (requests waiting behind the "
+                                 f"running one), got {max_queue}")
+        self._busy = threading.Lock()  # run() is never entered twice (direct callers too)
         self._shutting_down = threading.Event()
         self._group = ReentrantCallbackGroup()
         self.publisher = SolutionPublisher(self)
+        # /tf and /tf_static exist from the start (where tf2_msgs is installed), so a live
+        # view (RViz, Foxglove, a tf2 listener) is matched before the first solution plays.
+        for tf_topic in (layout.TF_TOPIC, layout.TF_STATIC_TOPIC):
+            self.publisher.topics.publisher(tf_topic, layout.TYPES[tf_topic])
+        # Wakes the executor whenever the line changes, so waiting callbacks see it at once;
+        # the tick timer bounds how late a waiting service notices its time limit.
+        self._wake = self.create_guard_condition(lambda: None, callback_group=self._group)
+        self._tick = self.create_timer(TICK, lambda: None, callback_group=self._group)
+        self.queue = SolveQueue(max_queue, on_change=self._wake_up)
         self.create_service(PlanTrajectory, "~/plan", self._on_plan,
                             callback_group=self._group)
         self._action = ActionServer(
@@ -155,34 +191,44 @@ class PlannerNode(Node):
     # ----- the work, shared by the service and the action -----
 
     def run(self, msg: Any, progress: Progress | None = None,
-            should_stop: Callable[[], bool] | None = None) -> Outcome:
-        if not self._busy.acquire(blocking=False):
-            return Outcome(False, "busy: another request is being planned; try again when it "
-                           "finishes (requests are never interleaved)")
+            should_stop: Callable[[], bool] | None = None, start: float | None = None
+            ) -> Outcome:
+        """Solve one request now (the queue's worker calls this; so may a test). ``start``
+        (monotonic s): when the request's time limit began, if before now (a service request
+        that waited in the queue); the solve gets what is left of it."""
+        with self._busy:
+            return self._run_guarded(msg, progress, should_stop, start)
+
+    def _run_guarded(self, msg: Any, progress: Progress | None,
+                     should_stop: Callable[[], bool] | None, start: float | None) -> Outcome:
         try:
-            return self._run_locked(msg, progress, should_stop)
+            return self._run_locked(msg, progress, should_stop, start)
         except TrajGenError as exc:  # anything typed the core did not expect to raise here
             return Outcome(False, f"{type(exc).__name__}: {exc}")
         except Exception as exc:
             self.get_logger().error(f"planning failed unexpectedly: {exc!r}")
             return Outcome(False, f"internal error: {type(exc).__name__}: {exc}")
-        finally:
-            self._busy.release()
 
     def _run_locked(self, msg: Any, progress: Progress | None,
-                    should_stop: Callable[[], bool] | None) -> Outcome:
+                    should_stop: Callable[[], bool] | None, start: float | None) -> Outcome:
         from traj_gen.optimize.planner import plan
         from traj_gen.runner import request_key, solve_label
 
-        start = time.monotonic()
+        now = time.monotonic()
+        start = now if start is None else min(start, now)
         try:
             request = self.build_request(msg)
             pres = prerequisites.pending(request)
         except InvalidRequest as exc:
             return Outcome(False, f"invalid request: {exc}")
         stop = should_stop or (lambda: False)
-        # The time limit covers the whole request, a prerequisite solve included.
+        # The time limit covers the whole request, a prerequisite solve (and, for a service
+        # request, its wait in the queue) included.
         deadline = start + request.time_limit if request.time_limit > 0 else None
+        if deadline is not None and start < now:
+            if deadline - now <= 0:
+                return Outcome(False, self._late_message(request.time_limit, now - start))
+            request = replace(request, time_limit=deadline - now)  # not part of the id
 
         def stopping() -> bool:
             late = deadline is not None and time.monotonic() > deadline + 1.0
@@ -281,12 +327,108 @@ class PlannerNode(Node):
         self.get_logger().info(f"{message}; recorded at {path}")
         return Outcome(True, message, tid, str(path), stats, trajectory=traj)
 
+    # ----- the queue -----
+
+    def _wake_up(self) -> None:
+        try:
+            self._wake.trigger()
+        except Exception:  # the node is being destroyed: nobody is waiting any more
+            pass
+
+    def _refuse_early(self, msg: Any) -> Outcome | None:
+        """An answer for a request that need not wait its turn: a bad field is named at once."""
+        try:
+            self.build_request(msg)
+        except InvalidRequest as exc:
+            return Outcome(False, f"invalid request: {exc}")
+        return None
+
+    def _time_limit(self, msg: Any) -> float:
+        """The request's time limit, s (the node's default when it says 0; 0 = none)."""
+        limit = float(msg.time_limit)
+        return limit if limit > 0 else float(self.param("time_limit"))
+
+    @staticmethod
+    def _late_message(limit: float, waited: float, ahead: int | None = None) -> str:
+        where = f" (still {ahead} in the line before it)" if ahead else ""
+        return (f"time_limit: {limit:g} s passed while the request waited {waited:.1f} s in "
+                f"the queue{where}; nothing was solved. Ask again later, with a longer "
+                "time_limit, or use the action (which waits without a limit and can be "
+                "canceled)")
+
+    @staticmethod
+    def _waited_note(outcome: Outcome, job: Job) -> Outcome:
+        if outcome.success and job.waited >= 0.5:
+            outcome.message += f"; waited {job.waited:.1f} s in the queue"
+        return outcome
+
     # ----- callbacks -----
 
-    def _on_plan(self, request: Any, response: Any) -> Any:
-        return self.run(request.request).fill(response)
+    async def _on_plan(self, request: Any, response: Any) -> Any:
+        """The service: wait for its turn within the request's time limit, then solve."""
+        msg = request.request
+        early = self._refuse_early(msg)
+        if early is not None:
+            return early.fill(response)
+        job = Job(work=lambda: self.run(msg, start=job.submitted), label=msg.task)
+        try:
+            self.queue.submit(job)
+        except (QueueFull, RuntimeError) as exc:
+            return Outcome(False, str(exc)).fill(response)
+        limit = self._time_limit(msg)
+        while not job.finished:
+            if limit > 0 and job.started is None and time.monotonic() - job.submitted > limit:
+                ahead = (self.queue.position(job) or 1) - 1
+                late = Outcome(False, self._late_message(limit, job.waited, ahead))
+                if self.queue.withdraw(job, late):
+                    break
+            await _NextWakeup()
+        return self._waited_note(job.outcome, job).fill(response)
 
-    def _on_goal(self, goal_handle: Any) -> Any:
+    async def _on_goal(self, goal_handle: Any) -> Any:
+        """The action: wait in the line (feedback: the place in it; cancel: leave it), then
+        solve with feedback per stage."""
+        msg = goal_handle.request.request
+        early = self._refuse_early(msg)
+        if early is not None:
+            goal_handle.abort()
+            return early.fill(PlanAction.Result())
+        job = Job(work=lambda: self._solve_goal(goal_handle), label=msg.task)
+        try:
+            self.queue.submit(job)
+        except (QueueFull, RuntimeError) as exc:
+            self.get_logger().warning(f"goal refused: {exc}")
+            goal_handle.abort()
+            return Outcome(False, str(exc)).fill(PlanAction.Result())
+        reported = None
+        while not job.finished:
+            place = self.queue.position(job)
+            if place and place != reported:  # waiting, and the line moved: say where it is
+                feedback = PlanAction.Feedback()
+                feedback.queue_position = place
+                feedback.solve = QUEUED
+                goal_handle.publish_feedback(feedback)
+                reported = place
+            if place and goal_handle.is_cancel_requested:
+                gone = Outcome(False, f"canceled while waiting in the queue (place {place}); "
+                               "nothing was solved", canceled=True)
+                if self.queue.withdraw(job, gone):
+                    break
+            await _NextWakeup()
+        outcome = job.outcome
+        result = self._waited_note(outcome, job).fill(PlanAction.Result())
+        if outcome.canceled and goal_handle.is_cancel_requested:
+            if job.started is not None:
+                result.message = "canceled"
+            goal_handle.canceled()
+        elif outcome.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
+
+    def _solve_goal(self, goal_handle: Any) -> Outcome:
+        """Solve a goal whose turn has come (in the queue's worker), feedback per stage."""
         seeds = list(goal_handle.request.request.seeds) or [int(s) for s in self.param("seeds")]
         state = {"seed_index": 0, "elapsed": 0.0, "last_index": -1, "solve": None}
         stage_count = self._stage_count(goal_handle.request.request.final_eps)
@@ -305,17 +447,9 @@ class PlannerNode(Node):
             feedback.solve = solve
             goal_handle.publish_feedback(feedback)
 
-        outcome = self.run(goal_handle.request.request, progress,
-                           lambda: goal_handle.is_cancel_requested)
-        result = outcome.fill(PlanAction.Result())
-        if outcome.canceled and goal_handle.is_cancel_requested:
-            result.message = "canceled"
-            goal_handle.canceled()
-        elif outcome.success:
-            goal_handle.succeed()
-        else:
-            goal_handle.abort()
-        return result
+        # The action's time limit counts from here: a waiting goal can be canceled instead.
+        return self.run(goal_handle.request.request, progress,
+                        lambda: goal_handle.is_cancel_requested)
 
     def solver_settings(self) -> Any:
         """PlannerSettings with the solver_overrides_yaml parameter applied (None = defaults)."""
@@ -342,7 +476,8 @@ class PlannerNode(Node):
             return 0
 
     def shutdown(self) -> None:
-        self._shutting_down.set()
+        self._shutting_down.set()  # the running solve stops at its next check
+        self.queue.stop(Outcome(False, "canceled: the planner is shutting down", canceled=True))
         self.publisher.stop()
         self._action.destroy()
 
