@@ -349,8 +349,8 @@ class PlannerNode(Node):
         return limit if limit > 0 else float(self.param("time_limit"))
 
     @staticmethod
-    def _late_message(limit: float, waited: float, ahead: int | None = None) -> str:
-        where = f" (still {ahead} in the line before it)" if ahead else ""
+    def _late_message(limit: float, waited: float, place: int | None = None) -> str:
+        where = f" (place {place} in the line)" if place else ""
         return (f"time_limit: {limit:g} s passed while the request waited {waited:.1f} s in "
                 f"the queue{where}; nothing was solved. Ask again later, with a longer "
                 "time_limit, or use the action (which waits without a limit and can be "
@@ -378,8 +378,8 @@ class PlannerNode(Node):
         limit = self._time_limit(msg)
         while not job.finished:
             if limit > 0 and job.started is None and time.monotonic() - job.submitted > limit:
-                ahead = (self.queue.position(job) or 1) - 1
-                late = Outcome(False, self._late_message(limit, job.waited, ahead))
+                place = self.queue.position(job)
+                late = Outcome(False, self._late_message(limit, job.waited, place))
                 if self.queue.withdraw(job, late):
                     break
             await _NextWakeup()
