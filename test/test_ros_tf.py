@@ -8,6 +8,8 @@ listeners of a full ROS 2 Jazzy install only match our /tf if its type hash equa
 from __future__ import annotations
 
 import json
+import os
+import sys
 import time
 from pathlib import Path
 
@@ -33,11 +35,12 @@ UPSTREAM_HASH = {
 
 
 def built_hashes(type_name: str) -> dict[str, str]:
-    """The hashes rosidl computed for the installed type (its type description file)."""
-    from ament_index_python.packages import get_package_share_directory
-
+    """The hashes rosidl computed for the installed type (its type description file, on
+    AMENT_PREFIX_PATH or in the venv's prefix, where scripts/bootstrap.sh installs it)."""
     pkg, _, name = type_name.split("/")
-    path = Path(get_package_share_directory(pkg)) / "msg" / f"{name}.json"
+    prefixes = [*os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep), sys.prefix]
+    path = next(p for p in (Path(x) / "share" / pkg / "msg" / f"{name}.json" for x in prefixes
+                            if x) if p.exists())
     return {h["type_name"]: h["hash_string"] for h in json.loads(path.read_text())["type_hashes"]}
 
 

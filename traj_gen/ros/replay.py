@@ -3,7 +3,7 @@
 The stand-in for ``ros2 bag play`` where no ros2cli exists: every message is published as the
 CDR bytes stored in the file (no re-encoding), on its recorded topic, with the QoS the live
 node uses (transient local for the trajectory topics), at ``log_time / rate``. Topics whose
-message package is not installed here (tf2_msgs from PyPI) are skipped with a warning.
+message package is not installed here are skipped with a warning.
 
 Hook into the CLI (traj_gen/cli.py)::
 
