@@ -23,7 +23,8 @@ from traj_gen_msgs.action import PlanTrajectory as PlanAction  # noqa: E402
 from traj_gen.io.mcap_io import read_trajectory  # noqa: E402
 
 N, EPS = 12, 1e-2
-MUS = (0.8, 0.9, 1.0)  # one problem per client, so three different trajectories
+MUS = (0.6, 0.8, 1.0)  # one problem per client, so three different trajectories
+SOLVE = 600.0  # s: at most per solve (seconds on an idle machine; not what is tested here)
 
 
 def _wait(future, timeout: float):
@@ -78,9 +79,10 @@ def graph(tmp_path):
 def test_three_clients_are_solved_in_order_a_fourth_is_refused_a_waiter_canceled(graph):
     clients = [Client(graph, f"user_{i}") for i in range(3)]
     handles = []
-    for client, mu in zip(clients, MUS, strict=True):  # at once: all sent within a second
-        handles.append(client.send(mu))
-        time.sleep(0.2)  # only so that the planner sees them in this order
+    for n, (client, mu) in enumerate(zip(clients, MUS, strict=True), start=1):
+        handles.append(client.send(mu))  # at once: all three within a second or so
+        # only so that the order is known: the next is sent once this one is in the line
+        _until(lambda n=n: len(graph.planner.queue) == n, 10.0)
     results = [h.get_result_async() for h in handles]
     finished: dict[int, float] = {}
     for i, result in enumerate(results):
@@ -90,16 +92,16 @@ def test_three_clients_are_solved_in_order_a_fourth_is_refused_a_waiter_canceled
 
     # A fourth while two wait behind the running one: refused at once, with the reason.
     extra = Client(graph, "user_3")
-    refused = _wait(extra.send(0.7).get_result_async(), 10.0)
+    refused = _wait(extra.send(0.5).get_result_async(), 10.0)
     assert refused.status == GoalStatus.STATUS_ABORTED
     assert refused.result.message.startswith("queue full:"), refused.result.message
     assert "max_queue = 2" in refused.result.message
 
     # When the first is done, a new goal waits (place 2, behind the third); canceled, it
     # leaves the line without being solved.
-    first = _wait(results[0], 150.0)
+    first = _wait(results[0], SOLVE)
     _until(lambda: 1 in clients[2].places()[1:], 10.0)
-    waiter = extra.send(0.6)
+    waiter = extra.send(0.4)
     _until(lambda: extra.places() == [2], 10.0)
     _wait(waiter.cancel_goal_async(), 10.0)
     canceled = _wait(waiter.get_result_async(), 10.0)
@@ -107,7 +109,7 @@ def test_three_clients_are_solved_in_order_a_fourth_is_refused_a_waiter_canceled
     assert canceled.result.message.startswith("canceled while waiting in the queue")
     assert not [s for _, solve, s in extra.feedback if solve != "queued"]  # no stage ran
 
-    rest = [_wait(r, 150.0) for r in results[1:]]
+    rest = [_wait(r, SOLVE) for r in results[1:]]
     done = [first, *rest]
     for result, mu in zip(done, MUS, strict=True):
         assert result.status == GoalStatus.STATUS_SUCCEEDED, result.result.message

@@ -41,7 +41,7 @@ def test_jobs_run_one_at_a_time_in_order_and_the_line_is_bounded():
     with pytest.raises(QueueFull, match=r"max_queue = 2"):
         queue.submit(Job(work=work("d")))
     _until(lambda: queue.position(jobs[0]) == 0)
-    assert [queue.position(j) for j in jobs] == [0, 1, 2]
+    assert [queue.position(j) for j in jobs] == [0, 1, 2] and len(queue) == 3
     late = Job(work=work("x"))
     gate.set()
     _until(lambda: all(j.finished for j in jobs))

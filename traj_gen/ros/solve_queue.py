@@ -100,8 +100,14 @@ class SolveQueue:
         return True
 
     def waiting(self) -> int:
+        """Jobs waiting for their turn."""
         with self._cv:
             return len(self._waiting)
+
+    def __len__(self) -> int:
+        """Jobs in the line, the running one included."""
+        with self._cv:
+            return len(self._waiting) + (self._running is not None)
 
     def stop(self, outcome: Any, timeout: float = 5.0) -> None:
         """Refuse new jobs, finish every waiting one with ``outcome``, let the worker end (the
