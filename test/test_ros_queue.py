@@ -24,7 +24,7 @@ from traj_gen.io.mcap_io import read_trajectory  # noqa: E402
 
 N, EPS = 12, 1e-2
 MUS = (0.6, 0.8, 1.0)  # one problem per client, so three different trajectories
-SOLVE = 600.0  # s: at most per solve (seconds on an idle machine; not what is tested here)
+SOLVE = 1800.0  # s: at most per solve (seconds on an idle machine; not what is tested here)
 
 
 def _wait(future, timeout: float):
