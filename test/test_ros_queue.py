@@ -54,7 +54,8 @@ class Client:
 
     def send(self, mu: float, seeds: tuple[int, ...] = (0, 1, 2)):
         goal = PlanAction.Goal()
-        goal.request = hop_request(nodes=N, final_eps=EPS, mu=mu, seeds=list(seeds)).request
+        goal.request = hop_request(nodes=N, final_eps=EPS, mu=mu, seeds=list(seeds),
+                                   time_limit=SOLVE).request  # a goal's limit: its own solve
         handle = _wait(self.action.send_goal_async(goal, feedback_callback=lambda f: (
             self.feedback.append((f.feedback.queue_position, f.feedback.solve,
                                   f.feedback.stage.stage)))), 10.0)
