@@ -1,7 +1,11 @@
 """The embedded default backend: Pyomo -> CasADi SX -> Ipopt 3.14 (MUMPS) from the casadi wheel.
 
-prepare() converts the model and builds one ``nlpsol`` (which generates the exact Hessian
-of the Lagrangian symbolically: that is the expensive part). CasADi fixes Ipopt options when
+prepare() converts the model and builds one ``nlpsol``. The default conversion is by
+templates (templated_converter: one SX Function per constraint shape, mapped over the
+nodes, with its Jacobian and Hessian blocks built on the template's few leaves), which
+hands nlpsol ready derivative Functions; ``CasadiBackend(templated=False)`` converts flat
+(one SX graph; nlpsol then generates the exact Hessian of the whole graph symbolically,
+which is what made the biped's prepare take minutes). CasADi fixes Ipopt options when
 the solver object is constructed, so a stage with different options needs another solver
 object; those reuse the derivative Functions of the first one (``grad_f``, ``jac_g``,
 ``hess_lag`` options), so they cost milliseconds, and they are cached per option set.
@@ -35,6 +39,7 @@ from traj_gen.optimize.backends.base import (
 )
 from traj_gen.optimize.backends.pyomo_converter import CasadiNLP, convert
 from traj_gen.optimize.backends.solver_log import factorizations_per_iteration, parse_solver_log
+from traj_gen.optimize.backends.templated_converter import convert_templated
 
 log = logging.getLogger(__name__)
 
@@ -92,7 +97,8 @@ class CasadiBackend:
 
     name = "casadi"
 
-    def __init__(self) -> None:
+    def __init__(self, templated: bool = True) -> None:
+        self.templated = templated
         self.nlp: CasadiNLP | None = None
         self.conversion_time = 0.0
         self.construction_time = 0.0
@@ -103,11 +109,13 @@ class CasadiBackend:
     # ------------------------------------------------------------------------------------
     def prepare(self, model: pe.ConcreteModel, index: ModelIndex | None = None) -> None:
         """Convert the model and build the first solver (with its symbolic derivatives)."""
+        index = index if index is not None else ModelIndex.build(model)
         with Stopwatch() as sw:
-            self.nlp = convert(model, index if index is not None else ModelIndex.build(model))
+            self.nlp = convert_templated(model, index) if self.templated \
+                else convert(model, index)
         self.conversion_time = sw.elapsed
         self._solvers.clear()
-        self._derivs = {}
+        self._derivs = dict(self.nlp.derivatives)
         self._hook = None
         with Stopwatch() as sw:
             first = self._solver(SolveOptions(), warm_multipliers=False, hook=False)

@@ -22,7 +22,7 @@ Pyomo builds some constraint bodies on access, and their temporaries die right a
 from __future__ import annotations
 
 import operator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import reduce
 from typing import Any
 
@@ -167,6 +167,10 @@ class CasadiNLP:
     index: ModelIndex
     param_objs: list
     sense: float  # +1 minimise, -1 maximise (f = sense * objective)
+    # Ready nlpsol derivative Functions (grad_f, jac_g, hess_lag), when the converter made
+    # them (templated_converter); empty: nlpsol differentiates f and g itself.
+    derivatives: dict[str, Any] = field(default_factory=dict)
+    summary: str = ""
 
     def param_values(self) -> np.ndarray:
         """Current values of the mutable Params / fixed variables, in p order."""
