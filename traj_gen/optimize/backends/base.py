@@ -24,6 +24,8 @@ import pyomo.environ as pe
 from pyomo.common.numeric_types import native_numeric_types
 from pyomo.core.expr.visitor import identify_variables
 
+from traj_gen.optimize.backends.shapes import RowGroup, walk_rows
+
 Status = Literal["solved", "acceptable", "max_iter", "time_limit", "infeasible", "error"]
 STATUSES: tuple[str, ...] = ("solved", "acceptable", "max_iter", "time_limit", "infeasible",
                              "error")
@@ -198,13 +200,18 @@ class ModelIndex:
     are the unfixed ones referenced by the active objective or constraints (order of first
     appearance, objective first), the constraints are the active ones whose body contains
     at least one unfixed variable (constant constraints are dropped, as the NL writer does,
-    but still count in the violation we report)."""
+    but still count in the violation we report).
+
+    ``row_groups`` (from the one walk over the bodies that finds the variables, see
+    :mod:`shapes`) tells a converter which rows share a shape; positions are in
+    ``constraints``. Like the cached bounds, it assumes no body is replaced afterwards."""
 
     variables: list
     constraints: list
     constant_constraints: list
     objective: Any
     signature: tuple
+    row_groups: list[RowGroup] | None = field(default=None, repr=False)
 
     @classmethod
     def build(cls, model: pe.ConcreteModel) -> ModelIndex:
@@ -212,14 +219,27 @@ class ModelIndex:
         seen: dict[int, Any] = {}
         for v in identify_variables(obj.expr, include_fixed=False):
             seen.setdefault(id(v), v)
+        active = list(model.component_data_objects(pe.Constraint, active=True,
+                                                   descend_into=True))
+        # One pre-order walk (memoised within a group) meets the variables in the order
+        # identify_variables would, row after row: a group's leaves are in that order.
+        walk = walk_rows(active)
+        for grp in walk.groups:
+            for v in grp.leaves:
+                if v.is_variable_type() and not v.fixed:
+                    seen.setdefault(id(v), v)
+        position: dict[int, int] = {}
         cons, constant = [], []
-        for c in model.component_data_objects(pe.Constraint, active=True, descend_into=True):
-            has_var = False
-            for v in identify_variables(c.body, include_fixed=False):
-                has_var = True
-                seen.setdefault(id(v), v)
-            (cons if has_var else constant).append(c)
-        index = cls(list(seen.values()), cons, constant, obj, structure_signature(model))
+        for i, (c, free) in enumerate(zip(active, walk.has_free_var, strict=True)):
+            if free is None:  # its own part had no free variable: look at the whole body
+                free = any(True for _ in identify_variables(c.body, include_fixed=False))
+            if free:
+                position[i] = len(cons)
+                cons.append(c)
+            else:
+                constant.append(c)
+        index = cls(list(seen.values()), cons, constant, obj, structure_signature(model),
+                    _index_groups(walk.groups, position))
         index._cache_bounds()
         return index
 
@@ -271,6 +291,18 @@ class ModelIndex:
             lo[i] = -math.inf if lower is None else float(pe.value(lower))
             hi[i] = math.inf if upper is None else float(pe.value(upper))
         return lo, hi
+
+
+def _index_groups(groups: list[RowGroup], position: dict[int, int]) -> list[RowGroup]:
+    """The groups in ``constraints`` positions; a group that lost a constant row keeps its
+    other rows but no key (it matches no other group)."""
+    out = []
+    for grp in groups:
+        rows = [position[r] for r in grp.rows if r in position]
+        if rows:
+            key = grp.key if len(rows) == len(grp.rows) else None
+            out.append(RowGroup(rows, grp.leaves, key))
+    return out
 
 
 def _is_const(bound: Any) -> bool:

@@ -42,161 +42,19 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import pyomo.environ as pe
-from pyomo.common.numeric_types import native_numeric_types
-from pyomo.core import expr as pex
 
 from traj_gen.optimize.backends.base import ModelIndex
 from traj_gen.optimize.backends.pyomo_converter import CasadiNLP, _ToCasadi, convert
+from traj_gen.optimize.backends.shapes import RowGroup, leaves_of, walk_rows
 
 log = logging.getLogger(__name__)
 
 MIN_INSTANCES = 2  # a shape seen once is converted flat: a map of one buys nothing
-_CHECKED_INSTANCES = 3  # per shape, compared with Pyomo's own evaluation in prepare
-_CHECK_TOL = 1e-9
-
-# Placeholders in a key's token stream; the leaf / shared-node numbers go to side lists.
-_LEAF = "L"
-_REF = "R"
-
-
-def _extra_token(node: Any) -> Any:
-    """What a node carries besides its type and arguments (None if nothing)."""
-    if isinstance(node, pex.UnaryFunctionExpression):
-        return node.getname()
-    if isinstance(node, pex.RangedExpression):
-        return tuple(node._strict)
-    if isinstance(node, pex.InequalityExpression):
-        return node.strict
-    return None
-
-
-@dataclass
-class _Group:
-    """Consecutive rows of one component that share sub-expressions, and their leaves."""
-
-    rows: list[int]
-    leaves: list
-    key: tuple = ()
-
-
-@dataclass
-class _OpenGroup:
-    """A group while it is being walked. Node and leaf numbers count from the group start,
-    so two groups of the same shape give equal keys."""
-
-    component: Any
-    rows: list[int] = field(default_factory=list)
-    # per row: where its tokens, leaf refs, node refs, nodes and new leaves start
-    row_marks: list[tuple[int, int, int, int, int]] = field(default_factory=list)
-    tokens: list = field(default_factory=list)
-    leaf_refs: list[int] = field(default_factory=list)
-    node_refs: list[int] = field(default_factory=list)
-    nodes: list = field(default_factory=list)  # keeps temporaries alive (trap 6)
-    memo: dict[int, int] = field(default_factory=dict)
-    leaves: list = field(default_factory=list)
-    leaf_pos: dict[int, int] = field(default_factory=dict)
-
-    def close(self) -> _Group:
-        key = (len(self.rows), tuple(self.tokens), tuple(self.leaf_refs),
-               tuple(self.node_refs))
-        return _Group(self.rows, self.leaves, key)
-
-
-class _Fingerprinter:
-    """The one walk over all bodies: splits rows into groups and keys each group."""
-
-    def __init__(self) -> None:
-        self._extra: dict[type, bool] = {}
-
-    def walk_row(self, grp: _OpenGroup, row: int, body: Any) -> bool:
-        """Append ``body`` to ``grp``; True if it reused a node of an earlier row."""
-        tokens, leaf_refs, node_refs = grp.tokens, grp.leaf_refs, grp.node_refs
-        memo, nodes, leaves, leaf_pos = grp.memo, grp.nodes, grp.leaves, grp.leaf_pos
-        first_node = len(nodes)
-        grp.row_marks.append((len(tokens), len(leaf_refs), len(node_refs), first_node,
-                              len(leaves)))
-        grp.rows.append(row)
-        shared = False
-        stack = [body]
-        while stack:
-            node = stack.pop()
-            cls = type(node)
-            if cls in native_numeric_types:
-                tokens.append(float(node))
-            elif not node.is_expression_type():
-                if node.is_variable_type() or (node.is_parameter_type()
-                                               and not node.is_constant()):
-                    k = leaf_pos.get(id(node))
-                    if k is None:
-                        k = leaf_pos[id(node)] = len(leaves)
-                        leaves.append(node)
-                    tokens.append(_LEAF)
-                    leaf_refs.append(k)
-                else:  # immutable Param, NumericConstant: its value is part of the shape
-                    tokens.append(float(pe.value(node)))
-            else:
-                k = memo.get(id(node))
-                if k is not None:
-                    tokens.append(_REF)
-                    node_refs.append(k)
-                    shared = shared or k < first_node
-                    continue
-                memo[id(node)] = len(nodes)
-                nodes.append(node)
-                args = node.args
-                tokens.append(cls)
-                tokens.append(len(args))
-                has_extra = self._extra.get(cls)
-                if has_extra is None:
-                    has_extra = self._extra[cls] = _extra_token(node) is not None
-                if has_extra:
-                    tokens.append(_extra_token(node))
-                stack.extend(reversed(args))
-        return shared
-
-    @staticmethod
-    def split_last(grp: _OpenGroup) -> _OpenGroup:
-        """Move the last row of ``grp`` into a group of its own, renumbering its leaves and
-        nodes from zero (it shared no node, so its tokens need no other change). ``grp``
-        must be closed next: its memo still names the moved row's nodes."""
-        t0, l0, r0, n0, v0 = grp.row_marks.pop()
-        new = _OpenGroup(grp.component, rows=[grp.rows.pop()],
-                         row_marks=[(0, 0, 0, 0, 0)], tokens=grp.tokens[t0:],
-                         node_refs=[k - n0 for k in grp.node_refs[r0:]],
-                         nodes=grp.nodes[n0:])
-        renumber: dict[int, int] = {}
-        for k in grp.leaf_refs[l0:]:
-            j = renumber.get(k)
-            if j is None:
-                j = renumber[k] = len(new.leaves)
-                new.leaves.append(grp.leaves[k])
-            new.leaf_refs.append(j)
-        new.leaf_pos = {id(v): j for j, v in enumerate(new.leaves)}
-        new.memo = {id(nd): j for j, nd in enumerate(new.nodes)}
-        # The old group is closed next: only what its key and leaves read is trimmed.
-        del grp.tokens[t0:], grp.leaf_refs[l0:], grp.node_refs[r0:], grp.nodes[n0:]
-        del grp.leaves[v0:]
-        return new
-
-    def groups(self, constraints: list) -> list[_Group]:
-        """All rows of ``constraints`` (ModelIndex order) as groups, in row order."""
-        out: list[_Group] = []
-        grp: _OpenGroup | None = None
-        for row, con in enumerate(constraints):
-            comp = con.parent_component()
-            if grp is None or grp.component is not comp:
-                if grp is not None:
-                    out.append(grp.close())
-                grp = _OpenGroup(comp)
-                self.walk_row(grp, row, con.body)
-                continue
-            if not self.walk_row(grp, row, con.body):
-                new = self.split_last(grp)
-                out.append(grp.close())
-                grp = new
-        if grp is not None:
-            out.append(grp.close())
-        return out
+_CHECK_TOL = 1e-9  # template vs Pyomo, relative and absolute
+# A mapped call costs about 0.1 us per instance besides the template's own work; a
+# template this small (collocation, continuity, bounds-like rows) is cheaper unrolled into
+# one SX Function, which CasADi does in C++ (Function.expand) without any differentiation.
+_UNROLL_INSTRUCTIONS = 200
 
 
 class _LeafConverter(_ToCasadi):
@@ -226,7 +84,7 @@ class _Shape:
     """One template: the rows of ``groups[0]`` as Functions of its leaves, and where the
     nonzeros of its Jacobian (row in group, leaf) and triangular Hessian (leaf, leaf) sit."""
 
-    groups: list[_Group]
+    groups: list[RowGroup]
     fg: Any
     fj: Any
     fh: Any
@@ -234,7 +92,7 @@ class _Shape:
     hess_rc: tuple[np.ndarray, np.ndarray]
 
 
-def _template(name: str, group: _Group, constraints: list) -> _Shape:
+def _template(name: str, group: RowGroup, constraints: list) -> _Shape:
     z = ca.SX.sym("z", len(group.leaves))
     conv = _LeafConverter({id(v): s for v, s in zip(group.leaves, ca.vertsplit(z),
                                                      strict=True)})
@@ -245,7 +103,8 @@ def _template(name: str, group: _Group, constraints: list) -> _Shape:
     return _Shape(
         groups=[group],
         fg=ca.Function(f"{name}_g", [z], [out]),
-        fj=ca.Function(f"{name}_jac", [z], [_nonzeros(jac)]),
+        # g and its Jacobian in one Function: the Jacobian's sweep reuses g's values
+        fj=ca.Function(f"{name}_jac", [z], [out, _nonzeros(jac)]),
         fh=ca.Function(f"{name}_hess", [z, lam], [_nonzeros(hess)]),
         jac_rc=tuple(np.asarray(a, dtype=np.int64) for a in jac.sparsity().get_triplet()),
         hess_rc=tuple(np.asarray(a, dtype=np.int64) for a in hess.sparsity().get_triplet()),
@@ -303,10 +162,17 @@ class _Pieces:
 
     g: list = field(default_factory=list)
     g_rows: list = field(default_factory=list)
+    g_jac: list = field(default_factory=list)  # the same rows, from the Jacobian's pass
     jac: list = field(default_factory=list)
     jac_rc: list = field(default_factory=list)  # (rows, cols) per piece, cols in zcat
     hess: list = field(default_factory=list)
     hess_ab: list = field(default_factory=list)  # (a, b) per piece, in zcat
+
+
+def _mapped(fn: Any, n: int) -> Any:
+    """``fn`` over ``n`` instances: a Map, or unrolled for a small ``fn``."""
+    mapped = fn.map(n)
+    return mapped.expand() if fn.n_instructions() <= _UNROLL_INSTRUCTIONS else mapped
 
 
 def _map_shape(shape: _Shape, reg: _Registry, zcat: Any, lam_g: Any, out: _Pieces) -> None:
@@ -316,14 +182,17 @@ def _map_shape(shape: _Shape, reg: _Registry, zcat: Any, lam_g: Any, out: _Piece
     rows = np.array([g.rows for g in shape.groups], dtype=np.int64).T
     z = ca.reshape(zcat[idx.ravel(order="F").tolist()], idx.shape[0], n)
     lam = ca.reshape(lam_g[rows.ravel(order="F").tolist()], rows.shape[0], n)
-    out.g.append(ca.vec(shape.fg.map(n)(z)))
+    out.g.append(ca.vec(_mapped(shape.fg, n)(z)))
     out.g_rows.append(rows.ravel(order="F"))
     jr, jc = shape.jac_rc
-    out.jac.append(ca.vec(shape.fj.map(n)(z)))
+    g_jac, jac = _mapped(shape.fj, n)(z)
+    out.g_jac.append(ca.vec(g_jac))
+    out.jac.append(ca.vec(jac))
     out.jac_rc.append((rows[jr, :].ravel(order="F"), idx[jc, :].ravel(order="F")))
     hr, hc = shape.hess_rc
-    out.hess.append(ca.vec(shape.fh.map(n)(z, lam)))
-    out.hess_ab.append((idx[hr, :].ravel(order="F"), idx[hc, :].ravel(order="F")))
+    if len(hr):  # linear rows have no Hessian block: no call at all
+        out.hess.append(ca.vec(_mapped(shape.fh, n)(z, lam)))
+        out.hess_ab.append((idx[hr, :].ravel(order="F"), idx[hc, :].ravel(order="F")))
 
 
 def _flat_part(index: ModelIndex, reg: _Registry, rows: list[int], sense: float,
@@ -347,7 +216,9 @@ def _flat_part(index: ModelIndex, reg: _Registry, rows: list[int], sense: float,
     out.g.append(ca.Function("flat_g", [xs, ps], [g])(x, p))
     out.g_rows.append(rows_arr)
     jr, jc = (np.asarray(a, dtype=np.int64) for a in jac.sparsity().get_triplet())
-    out.jac.append(ca.Function("flat_jac", [xs, ps], [_nonzeros(jac)])(x, p))
+    g_jac, jac_nz = ca.Function("flat_jac", [xs, ps], [g, _nonzeros(jac)])(x, p)
+    out.g_jac.append(g_jac)
+    out.jac.append(jac_nz)
     out.jac_rc.append((rows_arr[jr], jc))
     hr, hc = (np.asarray(a, dtype=np.int64) for a in hess.sparsity().get_triplet())
     fh = ca.Function("flat_hess", [xs, ps, sigma, lam], [_nonzeros(hess)])
@@ -378,13 +249,16 @@ def _assemble_hess(nx: int, pieces: _Pieces) -> Any:
     return ca.MX(_csc(nx, nx, keys), vals)
 
 
-def _shapes_and_fallback(groups: list[_Group], constraints: list,
-                         min_instances: int) -> tuple[list[_Shape], list[_Group]]:
-    buckets: dict[tuple, list[_Group]] = {}
+def _shapes_and_fallback(groups: list[RowGroup], constraints: list,
+                         min_instances: int) -> tuple[list[_Shape], list[RowGroup]]:
+    buckets: dict[tuple, list[RowGroup]] = {}
+    fallback: list[RowGroup] = []
     for grp in groups:
-        buckets.setdefault(grp.key, []).append(grp)
+        if grp.key is None:
+            fallback.append(grp)
+        else:
+            buckets.setdefault(grp.key, []).append(grp)
     shapes: list[_Shape] = []
-    fallback: list[_Group] = []
     for k, same in enumerate(buckets.values()):
         if len(same) < min_instances:
             fallback.extend(same)
@@ -408,17 +282,17 @@ def convert_templated(model: pe.ConcreteModel, index: ModelIndex | None = None,
     ``min_instances`` times is converted flat (:func:`pyomo_converter.convert`)."""
     index = index or ModelIndex.build(model)
     cons = index.constraints
-    shapes, fallback = _shapes_and_fallback(_Fingerprinter().groups(cons), cons,
-                                            min_instances)
+    groups = index.row_groups if index.row_groups is not None else walk_rows(cons).groups
+    shapes, fallback = _shapes_and_fallback(groups, cons, min_instances)
     if not shapes:
         return convert(model, index)
     # p is ordered by first appearance: templated leaves, fallback rows, then the objective.
     reg = _Registry(index)
-    objective = _OpenGroup(None)
-    _Fingerprinter().walk_row(objective, -1, index.objective.expr)
-    for grp in [g for s in shapes for g in s.groups] + fallback + [objective.close()]:
+    for grp in [g for s in shapes for g in s.groups] + fallback:
         for v in grp.leaves:
             reg.position(v)
+    for v in leaves_of(index.objective.expr):
+        reg.position(v)
     x = ca.MX.sym("x", index.nx)
     p = ca.MX.sym("p", len(reg.param_objs))
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", index.ng)
@@ -433,11 +307,12 @@ def convert_templated(model: pe.ConcreteModel, index: ModelIndex | None = None,
     position = np.empty(index.ng, dtype=np.int64)
     position[np.concatenate(pieces.g_rows)] = np.arange(index.ng)
     g = ca.vertcat(*pieces.g)[position.tolist()]
+    g_jac = ca.vertcat(*pieces.g_jac)[position.tolist()]
     jac = _assemble_jac(index.ng, index.nx, pieces)
     hess = _assemble_hess(index.nx, pieces)
     derivatives = {
         "grad_f": ca.Function("nlp_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
-        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g_jac, jac], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess],
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
