@@ -36,6 +36,7 @@ The result is an MX NLP with the same ``x``/``p``/``g`` layout as the flat conve
 from __future__ import annotations
 
 import logging
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -264,7 +265,7 @@ def _shapes_and_fallback(groups: list[RowGroup], constraints: list,
             fallback.extend(same)
             continue
         comp = constraints[same[0].rows[0]].parent_component().local_name
-        shape = _template(f"t{k}_" + "".join(c if c.isalnum() else "_" for c in comp),
+        shape = _template(f"t{k}_" + re.sub(r"[^0-9A-Za-z]+", "_", comp).strip("_"),
                           same[0], constraints)
         shape.groups = same
         if not _agrees_with_pyomo(shape, constraints):
