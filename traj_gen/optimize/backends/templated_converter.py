@@ -10,10 +10,12 @@ family), repeated over the nodes with other variables.
 What is templated
     The rows of one Constraint component that share Pyomo sub-expressions form a *group*
     (the ``nq`` EOM rows of one collocation point share the generated code's common
-    sub-expressions; the feet of one point share the forward kinematics). One walk over the
-    bodies gives each group a structural key: node types and arities, unary function
-    names, strictness of relations, every numeric constant and immutable Param value, the
-    pattern of repeated leaves and of shared sub-expressions. Groups with equal keys are the
+    sub-expressions; the feet of one point share the forward kinematics). The walk that
+    builds the ModelIndex (:mod:`shapes`) gives each group a structural key: node types and
+    arities, unary function names, strictness of relations, every numeric constant and
+    immutable Param value, the pattern of repeated leaves and of shared sub-expressions.
+    Templates that small that a map's per-instance overhead would dominate are unrolled
+    into one SX Function instead (``Function.expand``, C++). Groups with equal keys are the
     same function of their leaves (unfixed and fixed variables, mutable Params, in walk
     order), so one representative is converted to an SX Function ``g_t(z)`` and its dense
     Jacobian and triangular Hessian-of-``lam' g_t`` blocks are formed symbolically on its
@@ -265,7 +267,7 @@ def _shapes_and_fallback(groups: list[RowGroup], constraints: list,
             fallback.extend(same)
             continue
         comp = constraints[same[0].rows[0]].parent_component().local_name
-        shape = _template(f"t{k}_" + re.sub(r"[^0-9A-Za-z]+", "_", comp).strip("_"),
+        shape = _template(f"t{k}_" + (re.sub(r"[^0-9A-Za-z]+", "_", comp).strip("_") or "c"),
                           same[0], constraints)
         shape.groups = same
         if not _agrees_with_pyomo(shape, constraints):
