@@ -57,7 +57,7 @@ _CHECK_TOL = 1e-9  # template vs Pyomo, relative and absolute
 # A mapped call costs about 0.1 us per instance besides the template's own work; a
 # template this small (collocation, continuity, bounds-like rows) is cheaper unrolled into
 # one SX Function, which CasADi does in C++ (Function.expand) without any differentiation.
-_UNROLL_INSTRUCTIONS = 200
+_UNROLL_INSTRUCTIONS = 64
 
 
 class _LeafConverter(_ToCasadi):
@@ -138,18 +138,23 @@ class _Registry:
     def __init__(self, index: ModelIndex) -> None:
         self.nx = index.nx
         self._x = {id(v): i for i, v in enumerate(index.variables)}
-        self._p: dict[int, int] = {}
+        self._known: dict[int, int] = {}
         self.param_objs: list = []
 
-    def position(self, leaf: Any) -> int:
+    def positions(self, leaves: list) -> list[int]:
+        known = self._known
+        out = [known.get(id(v), -1) for v in leaves]
+        if -1 in out:
+            out = [k if k >= 0 else self._place(v) for k, v in zip(out, leaves, strict=True)]
+        return out
+
+    def _place(self, leaf: Any) -> int:
         i = self._x.get(id(leaf))
-        if i is not None and not leaf.fixed:
-            return i
-        j = self._p.get(id(leaf))
-        if j is None:
-            j = self._p[id(leaf)] = len(self.param_objs)
+        if i is None or leaf.fixed:  # a Param, or a variable fixed since the index was built
+            i = self.nx + len(self.param_objs)
             self.param_objs.append(leaf)
-        return self.nx + j
+        self._known[id(leaf)] = i
+        return i
 
 
 def _csc(nrow: int, ncol: int, keys: np.ndarray) -> Any:
@@ -180,7 +185,7 @@ def _mapped(fn: Any, n: int) -> Any:
 
 def _map_shape(shape: _Shape, reg: _Registry, zcat: Any, lam_g: Any, out: _Pieces) -> None:
     n = len(shape.groups)
-    idx = np.array([[reg.position(v) for v in g.leaves] for g in shape.groups],
+    idx = np.array([reg.positions(g.leaves) for g in shape.groups],
                    dtype=np.int64).T  # (leaves, instances)
     rows = np.array([g.rows for g in shape.groups], dtype=np.int64).T
     z = ca.reshape(zcat[idx.ravel(order="F").tolist()], idx.shape[0], n)
@@ -292,10 +297,8 @@ def convert_templated(model: pe.ConcreteModel, index: ModelIndex | None = None,
     # p is ordered by first appearance: templated leaves, fallback rows, then the objective.
     reg = _Registry(index)
     for grp in [g for s in shapes for g in s.groups] + fallback:
-        for v in grp.leaves:
-            reg.position(v)
-    for v in leaves_of(index.objective.expr):
-        reg.position(v)
+        reg.positions(grp.leaves)
+    reg.positions(leaves_of(index.objective.expr))
     x = ca.MX.sym("x", index.nx)
     p = ca.MX.sym("p", len(reg.param_objs))
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", index.ng)
