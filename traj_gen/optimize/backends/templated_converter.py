@@ -115,21 +115,36 @@ def _template(name: str, group: RowGroup, constraints: list) -> _Shape:
 
 
 def _agrees_with_pyomo(shape: _Shape, constraints: list) -> bool:
-    """The template against Pyomo's own evaluation, at the current point, on a few of its
-    instances (the keys already guarantee equal shapes: this guards the conversion)."""
+    """The template against Pyomo's own evaluation on a few of its instances (the keys
+    already guarantee equal shapes: this guards the conversion itself). The free variables
+    are set to arbitrary values in (0.2, 0.9) for the comparison and restored after, so
+    the check does not depend on the model having been seeded."""
     groups = shape.groups
+    rng = np.random.default_rng(len(groups))
     for grp in {id(g): g for g in (groups[0], groups[len(groups) // 2], groups[-1])}.values():
-        vals = [pe.value(v, exception=False) for v in grp.leaves]
-        if any(v is None for v in vals):
-            continue  # an uninitialised variable: nothing to compare at
+        free = [v for v in grp.leaves if v.is_variable_type() and not v.fixed]
+        saved = [v.value for v in free]
         try:
-            expect = np.array([float(pe.value(constraints[r].body)) for r in grp.rows])
-        except (ValueError, ZeroDivisionError, OverflowError):
-            continue
-        got = np.asarray(shape.fg(np.array(vals, dtype=float))).ravel()
-        if not np.allclose(got, expect, rtol=_CHECK_TOL, atol=_CHECK_TOL, equal_nan=True):
-            return False
+            for v, val in zip(free, rng.uniform(0.2, 0.9, len(free)), strict=True):
+                v.set_value(float(val), skip_validation=True)
+            if not _instance_agrees(shape, grp, constraints):
+                return False
+        finally:
+            for v, val in zip(free, saved, strict=True):
+                v.set_value(val, skip_validation=True)
     return True
+
+
+def _instance_agrees(shape: _Shape, grp: RowGroup, constraints: list) -> bool:
+    vals = [pe.value(v, exception=False) for v in grp.leaves]
+    if any(v is None for v in vals):
+        return True  # a Param or fixed variable without a value: nothing to compare at
+    try:
+        expect = np.array([float(pe.value(constraints[r].body)) for r in grp.rows])
+    except (ValueError, ZeroDivisionError, OverflowError):  # outside a function's domain
+        return True
+    got = np.asarray(shape.fg(np.array(vals, dtype=float))).ravel()
+    return bool(np.allclose(got, expect, rtol=_CHECK_TOL, atol=_CHECK_TOL, equal_nan=True))
 
 
 class _Registry:
