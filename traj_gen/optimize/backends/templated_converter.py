@@ -25,8 +25,8 @@ What is templated
 What falls back to the flat converter
     The objective, every group whose key no other group shares (scalar and boundary
     constraints, a task's one-off rows, a row built by a branch of its rule), and any shape
-    whose template disagrees numerically with Pyomo's own evaluation of its bodies at the
-    current point (checked on a few instances per shape in :func:`convert_templated`).
+    whose template disagrees numerically with Pyomo's own evaluation of its bodies
+    (checked on one instance per shape, at arbitrary values of its free variables).
     These rows go through :class:`~pyomo_converter._ToCasadi` into one small SX Function.
     A model with no repeated shape is converted flat, exactly as before.
 
@@ -40,6 +40,7 @@ from __future__ import annotations
 import logging
 import re
 from dataclasses import dataclass, field
+from itertools import repeat
 from typing import Any
 
 import casadi as ca
@@ -115,13 +116,15 @@ def _template(name: str, group: RowGroup, constraints: list) -> _Shape:
 
 
 def _agrees_with_pyomo(shape: _Shape, constraints: list) -> bool:
-    """The template against Pyomo's own evaluation on a few of its instances (the keys
+    """The template against Pyomo's own evaluation on one of its instances (the keys
     already guarantee equal shapes: this guards the conversion itself). The free variables
     are set to arbitrary values in (0.2, 0.9) for the comparison and restored after, so
     the check does not depend on the model having been seeded."""
     groups = shape.groups
     rng = np.random.default_rng(len(groups))
-    for grp in {id(g): g for g in (groups[0], groups[len(groups) // 2], groups[-1])}.values():
+    # The last instance, not the representative the template was made from: that checks
+    # the key's claim too. One is enough (Pyomo's evaluation of an EOM row is slow).
+    for grp in groups[-1:]:
         free = [v for v in grp.leaves if v.is_variable_type() and not v.fixed]
         saved = [v.value for v in free]
         try:
@@ -157,8 +160,7 @@ class _Registry:
         self.param_objs: list = []
 
     def positions(self, leaves: list) -> list[int]:
-        known = self._known
-        out = [known.get(id(v), -1) for v in leaves]
+        out = list(map(self._known.get, map(id, leaves), repeat(-1)))
         if -1 in out:
             out = [k if k >= 0 else self._place(v) for k, v in zip(out, leaves, strict=True)]
         return out
@@ -198,10 +200,10 @@ def _mapped(fn: Any, n: int) -> Any:
     return mapped.expand() if fn.n_instructions() <= _UNROLL_INSTRUCTIONS else mapped
 
 
-def _map_shape(shape: _Shape, reg: _Registry, zcat: Any, lam_g: Any, out: _Pieces) -> None:
+def _map_shape(shape: _Shape, positions: list[list[int]], zcat: Any, lam_g: Any,
+               out: _Pieces) -> None:
     n = len(shape.groups)
-    idx = np.array([reg.positions(g.leaves) for g in shape.groups],
-                   dtype=np.int64).T  # (leaves, instances)
+    idx = np.array(positions, dtype=np.int64).T  # (leaves, instances)
     rows = np.array([g.rows for g in shape.groups], dtype=np.int64).T
     z = ca.reshape(zcat[idx.ravel(order="F").tolist()], idx.shape[0], n)
     lam = ca.reshape(lam_g[rows.ravel(order="F").tolist()], rows.shape[0], n)
@@ -311,7 +313,8 @@ def convert_templated(model: pe.ConcreteModel, index: ModelIndex | None = None,
         return convert(model, index)
     # p is ordered by first appearance: templated leaves, fallback rows, then the objective.
     reg = _Registry(index)
-    for grp in [g for s in shapes for g in s.groups] + fallback:
+    positions = [[reg.positions(g.leaves) for g in shape.groups] for shape in shapes]
+    for grp in fallback:
         reg.positions(grp.leaves)
     reg.positions(leaves_of(index.objective.expr))
     x = ca.MX.sym("x", index.nx)
@@ -319,8 +322,8 @@ def convert_templated(model: pe.ConcreteModel, index: ModelIndex | None = None,
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", index.ng)
     zcat = ca.vertcat(x, p)
     pieces = _Pieces()
-    for shape in shapes:
-        _map_shape(shape, reg, zcat, lam_g, pieces)
+    for shape, pos in zip(shapes, positions, strict=True):
+        _map_shape(shape, pos, zcat, lam_g, pieces)
     fb_rows = sorted(r for g in fallback for r in g.rows)
     sense = -1.0 if index.objective.sense == pe.maximize else 1.0
     f, grad = _flat_part(index, reg, fb_rows, sense, pieces, x, p, lam_f, lam_g)
