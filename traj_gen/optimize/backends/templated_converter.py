@@ -14,14 +14,14 @@ What is templated
     builds the ModelIndex (:mod:`shapes`) gives each group a structural key: node types and
     arities, unary function names, strictness of relations, every numeric constant and
     immutable Param value, the pattern of repeated leaves and of shared sub-expressions.
-    Templates that small that a map's per-instance overhead would dominate are unrolled
-    into one SX Function instead (``Function.expand``, C++). Groups with equal keys are the
-    same function of their leaves (unfixed and fixed variables, mutable Params, in walk
-    order), so one representative is converted to an SX Function ``g_t(z)`` and its dense
-    Jacobian and triangular Hessian-of-``lam' g_t`` blocks are formed symbolically on its
-    few leaves. All instances are evaluated by ``Function.map`` on gathered inputs, and the
-    blocks are scattered into the NLP's sparse Jacobian and Hessian (a leaf that is a
-    parameter in one instance, e.g. a fixed boundary variable, just drops its entries).
+    Groups with equal keys are the same function of their leaves (unfixed and fixed
+    variables, mutable Params, in walk order), so one representative is converted to an SX
+    Function ``g_t(z)`` and its Jacobian and upper-triangular Hessian-of-``lam' g_t``
+    blocks (structural nonzeros) are formed symbolically on its few leaves. All instances
+    are evaluated by ``Function.map`` on gathered inputs (a template so small that the
+    map's per-instance overhead would dominate is unrolled instead, ``Function.expand``),
+    and the blocks are scattered into the NLP's sparse Jacobian and Hessian (a leaf that
+    is a parameter in one instance, e.g. a fixed boundary variable, drops its entries).
 What falls back to the flat converter
     The objective, every group whose key no other group shares (scalar and boundary
     constraints, a task's one-off rows, a row built by a branch of its rule), and any shape
@@ -120,22 +120,19 @@ def _agrees_with_pyomo(shape: _Shape, constraints: list) -> bool:
     already guarantee equal shapes: this guards the conversion itself). The free variables
     are set to arbitrary values in (0.2, 0.9) for the comparison and restored after, so
     the check does not depend on the model having been seeded."""
-    groups = shape.groups
-    rng = np.random.default_rng(len(groups))
     # The last instance, not the representative the template was made from: that checks
     # the key's claim too. One is enough (Pyomo's evaluation of an EOM row is slow).
-    for grp in groups[-1:]:
-        free = [v for v in grp.leaves if v.is_variable_type() and not v.fixed]
-        saved = [v.value for v in free]
-        try:
-            for v, val in zip(free, rng.uniform(0.2, 0.9, len(free)), strict=True):
-                v.set_value(float(val), skip_validation=True)
-            if not _instance_agrees(shape, grp, constraints):
-                return False
-        finally:
-            for v, val in zip(free, saved, strict=True):
-                v.set_value(val, skip_validation=True)
-    return True
+    grp = shape.groups[-1]
+    free = [v for v in grp.leaves if v.is_variable_type() and not v.fixed]
+    saved = [v.value for v in free]
+    rng = np.random.default_rng(len(free))
+    try:
+        for v, val in zip(free, rng.uniform(0.2, 0.9, len(free)), strict=True):
+            v.set_value(float(val), skip_validation=True)
+        return _instance_agrees(shape, grp, constraints)
+    finally:
+        for v, val in zip(free, saved, strict=True):
+            v.set_value(val, skip_validation=True)
 
 
 def _instance_agrees(shape: _Shape, grp: RowGroup, constraints: list) -> bool:
