@@ -21,6 +21,7 @@ from typing import Any
 
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
 from traj_gen.io.library import DEFAULT_FOLDER as DEFAULT_LIBRARY
+from traj_gen.progress_format import format_problem_size, format_stage
 from traj_gen.trajectory import StageStats
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CANCELLED = 0, 1, 2, 130
@@ -98,28 +99,6 @@ def build_request(args: argparse.Namespace) -> Any:
            "time_limit": args.time_limit, "backend": args.backend}
     fields.update({k: v for k, v in cli.items() if v is not None})
     return PlanRequest.from_dict(fields)
-
-
-def format_stage(s: StageStats, elapsed: float) -> str:
-    return (f"stage {s.index}  eps {s.eps:8.1e}  {s.objective_name:<10s} "
-            f"{s.status:<10s} iter {s.iterations:5d}  obj {s.objective:11.5g}  "
-            f"viol {s.constraint_violation:8.1e}  {s.wall_time:6.2f} s  (elapsed {elapsed:6.1f} s)")
-
-
-def format_problem_size(size: dict[str, int]) -> str:
-    rows = [("Total number of variables", "variables"),
-            ("Variables with only lower bounds", "variables_only_lower"),
-            ("Variables with lower and upper bounds", "variables_lower_and_upper"),
-            ("Variables with only upper bounds", "variables_only_upper"),
-            ("Total of equality constraints", "equality_constraints"),
-            ("Total inequality constraints", "inequality_constraints"),
-            ("Lower bound inequality constraints", "inequality_only_lower"),
-            ("Upper and lower bound inequality constraints", "inequality_lower_and_upper"),
-            ("Upper bound inequality constraints", "inequality_only_upper"),
-            ("Complementarities", "complementarities")]
-    lines = ["problem size (Table 4.1 tally):"]
-    lines += [f"  {label:<46s} {size[key]:>7d}" for label, key in rows if key in size]
-    return "\n".join(lines)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:

@@ -26,11 +26,9 @@ experiment's request, so each seed's request (and its saved metadata) is self-co
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -38,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from traj_gen.errors import InvalidRequest
+from traj_gen.progress_format import stage_printer
 from traj_gen.request import PlanRequest
 
 if TYPE_CHECKING:
@@ -180,7 +179,7 @@ def resolve_prerequisite(request: PlanRequest, search: Sequence[str | Path] = ()
     if solve is None:
         from traj_gen.optimize.planner import plan
 
-        traj = plan(request, progress=_stage_printer("prereq", t0, log))
+        traj = plan(request, progress=stage_printer("prereq", t0, log))
     else:
         traj = solve(request)
     wall = time.monotonic() - t0
@@ -259,24 +258,18 @@ def attach_prerequisites(request: PlanRequest, trajs: Sequence[Any],
 
 # ----- seeds --------------------------------------------------------------------------------
 
-def _stage_printer(label: str, t0: float, log: Callable[[str], None]) -> Callable:
-    from traj_gen.cli import format_stage
-
-    return lambda s: log(f"[{label}] {format_stage(s, time.monotonic() - t0)}")
-
-
-def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
-    """One seed's ladder (runs in a worker process). Returns its results.json record."""
+def solve_seed_trajectory(request: PlanRequest) -> tuple[dict[str, Any], Any]:
+    """One seed's ladder (``request.seeds[0]``): its results.json record (``file`` not yet
+    set) and its Trajectory (None when no trajectory came out). SolveFailed is a record."""
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.planner import plan
 
-    request = PlanRequest.from_dict(request_data)
     seed = request.seeds[0]
     t0 = time.monotonic()
     record: dict[str, Any] = {"seed": seed, "success": False, "file": None}
     try:
-        traj = plan(request, progress=_stage_printer(f"seed {seed}", t0,
-                                                     lambda s: print(s, flush=True)))
+        traj = plan(request, progress=stage_printer(f"seed {seed}", t0,
+                                                    lambda s: print(s, flush=True)))
     except SolveFailed as exc:
         record["wall_time_s"] = time.monotonic() - t0
         record["message"] = str(exc)
@@ -284,14 +277,21 @@ def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
         record["stages"] = [asdict(s) for a in attempts for s in a.stages]
         record["failed_checks"] = [k for a in attempts for k in
                                    (a.verification or {}).get("failed", [])]
-        return record
+        return record, None
     record.update(success=traj.success, wall_time_s=time.monotonic() - t0,
                   objective=float(traj.stages[-1].objective), duration_s=traj.duration,
                   stages=[asdict(s) for s in traj.stages],
                   iterations=int(sum(s.iterations for s in traj.stages)),
                   failed_checks=list(traj.verification.get("failed", [])))
-    traj.save(out_file)
-    record["file"] = Path(out_file).name
+    return record, traj
+
+
+def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
+    """One seed's ladder, saved to ``out_file``. Returns its results.json record."""
+    record, traj = solve_seed_trajectory(PlanRequest.from_dict(request_data))
+    if traj is not None:
+        traj.save(out_file)
+        record["file"] = Path(out_file).name
     return record
 
 
@@ -345,6 +345,8 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
 
     jobs = {s: replace(request, seeds=[s], max_seed_attempts=1).to_dict() for s in request.seeds}
     n_workers = workers or min(2, os.cpu_count() or 1)
+    if n_workers < 1:
+        raise InvalidRequest("workers", f"must be at least 1, got {n_workers}")
     log(f"{exp.name}: {request.task} v = {request.target_speed} turn = {request.turn_angle} "
         f"N = {request.nodes} final eps = {request.final_eps:g}, seeds {request.seeds}, "
         f"{n_workers} worker(s)")
@@ -352,7 +354,7 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
     if resume:  # seeds already solved into out/ (same problem) are read back, not re-solved
         for s in [s for s in jobs if (out / f"seed_{s}.npz").is_file()]:
             rec = record_from_file(out / f"seed_{s}.npz", s)
-            if rec["success"] and _same_problem(out / f"seed_{s}.npz", request):
+            if rec["success"] and same_problem(out / f"seed_{s}.npz", request):
                 records.append(rec)
                 jobs.pop(s)
                 log(f"seed {s}: resumed from {out / f'seed_{s}.npz'}")
@@ -360,14 +362,15 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
         for s, data in jobs.items():
             records.append(solve_seed(data, str(out / f"seed_{s}.npz")))
             _log_record(records[-1], log)
-    else:
-        ctx = multiprocessing.get_context("spawn")  # no forked solver state across workers
-        with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-            futures = {pool.submit(solve_seed, data, str(out / f"seed_{s}.npz")): s
-                       for s, data in jobs.items()}
-            for fut in as_completed(futures):
-                records.append(fut.result())
-                _log_record(records[-1], log)
+    else:  # in parallel: the grid's machinery on an embedded LocalCluster (traj_gen/grid.py)
+        from traj_gen.grid import run_grid
+        from traj_gen.grid_cluster import local_client
+
+        todo = replace(exp, request=replace(request, seeds=list(jobs)))
+        with local_client(n_workers) as (client, label):
+            summary = run_grid([todo], out, client, out_dirs={exp.name: out}, log=log,
+                               progress=False, cluster_label=label)
+        records += summary["experiments"][exp.name]["seeds"]
     records.sort(key=lambda r: r["seed"])
     index = build_index(exp, request, records, pre_info, time.monotonic() - t_start, n_workers)
     (out / "results.json").write_text(json.dumps(index, indent=1, default=str))
@@ -376,7 +379,8 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
     return index
 
 
-def _same_problem(path: Path, request: PlanRequest) -> bool:
+def same_problem(path: Path, request: PlanRequest) -> bool:
+    """Does the seed file at ``path`` solve the problem ``request`` poses (``request_key``)?"""
     from traj_gen.trajectory import Trajectory
 
     saved = dict(Trajectory.load(path).request or {})

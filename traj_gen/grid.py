@@ -1,0 +1,453 @@
+"""Experiment grids on Dask: every (experiment, seed) of several presets is one task.
+
+    from traj_gen.grid import run_grid
+    from traj_gen.grid_cluster import open_client
+    with open_client() as (client, label):           # LocalCluster: one 1-thread worker a core
+        summary = run_grid([load_experiment(p) for p in presets], "results", client)
+
+The graph (thesis grid: 24 biped presets x 5 seeds, plus the monopod study):
+
+* a **seed task** per (experiment, seed) runs that seed's epsilon ladder (``runner``'s
+  ``solve_seed_trajectory``, the same step ``run_experiment`` runs) and returns its record and
+  Trajectory to the client;
+* a **prerequisite** (the steady-state apex that acceleration, deceleration and turn need) is
+  looked up first where ``run_experiment`` looks (the output folders, ``prerequisites/``, the
+  library). Not found, it becomes one node of the graph, keyed by its problem
+  (``request_key``) so every experiment that needs it depends on the same node: it is solved
+  once and never twice at once. When the grid itself runs that steady-state experiment, the
+  node is the optimum of that experiment's seed tasks, so nothing is solved twice at all;
+  otherwise it is a solve of the prerequisite's own request (``plan``, its seeds in turn).
+* Only the client writes files, as each task finishes: the seed file (``Trajectory.save``:
+  temp file + atomic rename), the experiment's ``results.json`` (rewritten atomically after
+  every task) and the library. A worker lost mid-solve has written nothing; the scheduler
+  gives its task to another worker (``distributed.scheduler.allowed-failures`` times), and a
+  task is written once however often it ran. A task that raises, or whose prerequisite
+  failed, is recorded as failed with the reason; it never holds the grid.
+* Each result records where it was solved (``solved_on``: host, Dask worker address and name,
+  pid, package versions, BLAS thread settings) in its record and in the Trajectory's
+  request metadata.
+
+Dask is imported only inside the functions that need it: importing this module stays cheap,
+and the core (model, optimize, tasks, analysis, io) never imports it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import socket
+import sys
+import time
+import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from traj_gen.request import PlanRequest
+from traj_gen.runner import (
+    Experiment,
+    attach_prerequisites,
+    build_index,
+    find_solved,
+    prerequisite_requests,
+    record_from_file,
+    request_key,
+    same_problem,
+    solve_seed_trajectory,
+)
+
+# Packages whose versions decide a solution (or how it was computed), recorded per result.
+PROVENANCE_PACKAGES = ("traj_gen", "casadi", "pyomo", "numpy", "sympy", "dask", "distributed")
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+# Prerequisite solves and the seeds they are picked from sit on the grid's critical path:
+# the scheduler starts them before the independent seeds.
+PRIORITY_PREREQUISITE = 10
+
+
+# ----- what runs on a worker --------------------------------------------------------------
+
+def where_solved() -> dict[str, Any]:
+    """Host, Dask worker (address, name; empty outside a worker), pid, package versions and
+    BLAS thread settings of the process running this call."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    worker: dict[str, Any] = {"address": "", "name": ""}
+    try:
+        from distributed import get_worker
+
+        w = get_worker()
+        worker = {"address": str(w.address), "name": str(w.name)}
+    except (ImportError, ValueError):  # not inside a Dask worker (a local run)
+        pass
+    versions = {}
+    for name in PROVENANCE_PACKAGES:
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = None
+    return {"host": socket.gethostname(), "worker": worker["address"],
+            "worker_name": worker["name"], "pid": os.getpid(),
+            "python": platform.python_version(), "versions": versions,
+            "threads": {k: os.environ.get(k) for k in THREAD_VARIABLES}}
+
+
+@dataclass
+class TaskResult:
+    """What a seed or prerequisite task sends back to the client."""
+
+    record: dict[str, Any]  # the results.json record (success, objective, stages, ...)
+    traj: Any = None  # the Trajectory, None when the seed produced none
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.record.get("success")) and self.traj is not None
+
+
+def seed_task(request_data: dict[str, Any], prerequisites: Sequence[TaskResult] = (),
+              sources: Sequence[str] = ()) -> TaskResult:
+    """One seed's ladder; ``prerequisites`` (results of the graph's prerequisite nodes) give
+    the apex first. A failed prerequisite fails the seed at once, with its reason."""
+    request = PlanRequest.from_dict(request_data)
+    failed = [(src, p) for src, p in zip(sources, prerequisites, strict=True) if not p.ok]
+    if failed:
+        src, p = failed[0]
+        reason = p.record.get("message") or p.record.get("failed_checks") or "no trajectory"
+        return TaskResult({"seed": request.seeds[0], "success": False, "file": None,
+                           "wall_time_s": 0.0, "stages": [], "failed_checks": [],
+                           "message": f"prerequisite {src} failed: {reason}",
+                           "solved_on": where_solved()})
+    if prerequisites:
+        request = attach_prerequisites(request, [p.traj for p in prerequisites], sources)
+    record, traj = solve_seed_trajectory(request)
+    record["solved_on"] = where_solved()
+    if traj is not None:
+        traj.request["solved_on"] = record["solved_on"]
+    return TaskResult(record, traj)
+
+
+def prerequisite_task(request_data: dict[str, Any]) -> TaskResult:
+    """A prerequisite's own request, solved as ``plan`` solves it (its seeds in turn)."""
+    from traj_gen.errors import SolveFailed
+    from traj_gen.optimize.planner import plan
+    from traj_gen.progress_format import stage_printer
+
+    request = PlanRequest.from_dict(request_data)
+    t0 = time.monotonic()
+    on = where_solved()
+    try:
+        traj = plan(request, progress=stage_printer(f"prerequisite {request.task}", t0,
+                                                    lambda s: print(s, flush=True)))
+    except SolveFailed as exc:
+        return TaskResult({"success": False, "message": str(exc), "solved_on": on,
+                           "wall_time_s": time.monotonic() - t0})
+    traj.request["solved_on"] = on
+    return TaskResult({"success": traj.success, "solved_on": on,
+                       "wall_time_s": time.monotonic() - t0,
+                       "message": "" if traj.success else "failed verification"}, traj)
+
+
+def pick_optimum(*results: TaskResult) -> TaskResult:
+    """The prerequisite taken from an experiment of the grid: its lowest-objective success,
+    as ``run_experiment`` marks the optimum."""
+    ok = [r for r in results if r.ok]
+    if not ok:
+        reasons = "; ".join(f"seed {r.record.get('seed')}: {r.record.get('message', '')}"
+                            for r in results)
+        return TaskResult({"success": False, "message": f"no seed succeeded ({reasons})"})
+    return min(ok, key=lambda r: r.record["objective"])
+
+
+# ----- the graph, on the client -------------------------------------------------------------
+
+@dataclass
+class _Prereq:
+    """One prerequisite problem of the grid, shared by every experiment that needs it."""
+
+    request: PlanRequest
+    key: str  # request_key
+    source: str  # "task:request_key": the apex source every dependent request records
+    traj: Any = None  # found already solved
+    node: Any = None  # else the Dask future that produces it
+    from_experiment: str = ""  # the grid experiment it is picked from ("" = own solve)
+    found_at: str = ""
+
+
+@dataclass
+class _Task:
+    experiment: str
+    seed: int
+    out_file: Path
+    future: Any
+    prereqs: list[_Prereq] = field(default_factory=list)
+
+
+@dataclass
+class _ExpState:
+    exp: Experiment
+    request: PlanRequest
+    out: Path
+    records: dict[int, dict[str, Any]] = field(default_factory=dict)
+    prereqs: list[_Prereq] = field(default_factory=list)
+    t0: float = field(default_factory=time.monotonic)
+
+
+def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: Any, *,
+             resume: bool = False, library: str | Path | None = None,
+             log: Callable[[str], None] = print, progress: bool = True,
+             poll_s: float = 0.5, cluster_label: str = "",
+             out_dirs: dict[str, Path] | None = None) -> dict[str, Any]:
+    """Run every seed of every experiment on ``client``'s cluster into ``out_root/<name>/``
+    (``out_dirs[name]`` where given; module docstring). Returns ``{"experiments": {name: results.json index}, "tasks": n,
+    "failed": n, "wall_time_s": s}``, also written to ``out_root/grid.json``."""
+    from traj_gen.io.library import Library
+
+    out_root = Path(out_root)
+    out_root.mkdir(parents=True, exist_ok=True)
+    lib = Library(library) if library is not None else None
+    names = [e.name for e in experiments]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        from traj_gen.errors import InvalidRequest
+
+        raise InvalidRequest("preset", f"experiment {dup[0]!r} is named twice in the grid; "
+                             "each experiment needs its own output folder")
+    t_start = time.monotonic()
+    run_id = uuid.uuid4().hex[:8]  # keys unique per run on a long-lived shared scheduler
+    outs = out_dirs or {}
+    states = {e.name: _ExpState(e, e.request, Path(outs.get(e.name, out_root / e.name)))
+              for e in experiments}
+    by_problem = {(s.request.task, request_key(s.request)): s for s in states.values()}
+
+    prereqs: dict[tuple[str, str], _Prereq] = {}
+    for st in states.values():
+        for pre in prerequisite_requests(st.exp, st.request):
+            k = (pre.task, request_key(pre))
+            if k not in prereqs:
+                prereqs[k] = _find_prerequisite(pre, k[1], out_root, [s.out for s in
+                                                                      states.values()], lib)
+            st.prereqs.append(prereqs[k])
+
+    # Experiments a prerequisite is picked from: their seeds are on the critical path.
+    picked_from = {s.exp.name for k, s in by_problem.items() if k in prereqs and not s.prereqs}
+    tasks: dict[str, _Task] = {}
+    seed_inputs: dict[str, list[Any]] = {}  # per experiment: its seeds' futures or results
+    # Experiments without prerequisites go first: a pick over their seeds needs the futures.
+    for st in sorted(states.values(), key=lambda s: bool(s.prereqs)):
+        st.out.mkdir(parents=True, exist_ok=True)
+        for p in st.prereqs:
+            if p.traj is None and p.node is None:
+                p.node = _prerequisite_node(client, p, by_problem, seed_inputs, run_id)
+        ready = all(p.traj is not None for p in st.prereqs)
+        if st.prereqs and ready:  # the apex is known now: the seeds pose complete problems
+            st.request = attach_prerequisites(st.request, [p.traj for p in st.prereqs],
+                                              [p.source for p in st.prereqs])
+        request = st.request
+        critical = st.exp.name in picked_from
+        seed_inputs[st.exp.name] = []
+        for s in request.seeds:
+            out_file = st.out / f"seed_{s}.npz"
+            if resume and ready and _resumable(out_file, request):
+                st.records[s] = record_from_file(out_file, s)
+                log(f"{st.exp.name} seed {s}: resumed from {out_file}")
+                seed_inputs[st.exp.name].append(_resumed_result(st.records[s], out_file))
+                continue
+            data = replace(request, seeds=[s], max_seed_attempts=1).to_dict()
+            pending = [p for p in st.prereqs if p.traj is None]
+            fut = client.submit(seed_task, data, [p.node for p in pending],
+                                [p.source for p in pending],
+                                key=f"{st.exp.name}/seed-{s}-{run_id}", pure=False,
+                                priority=PRIORITY_PREREQUISITE if critical else 0)
+            tasks[fut.key] = _Task(st.exp.name, s, out_file, fut, pending)
+            seed_inputs[st.exp.name].append(fut)
+
+    dashboard = getattr(client, "dashboard_link", "") or ""
+    resumed = sum(len(s.records) for s in states.values())
+    log(f"grid: {len(states)} experiment(s), {len(tasks)} task(s) to run"
+        f"{f', {resumed} resumed' if resume else ''}"
+        f"{f' on {cluster_label}' if cluster_label else ''}; dashboard {dashboard or 'none'}")
+    own = [p for p in prereqs.values() if p.node is not None and not p.from_experiment]
+    failed = _drain(client, tasks, own, states, out_root, lib, log, progress, poll_s, dashboard)
+    summary: dict[str, Any] = {"experiments": {}, "tasks": len(tasks), "failed": failed,
+                               "wall_time_s": time.monotonic() - t_start,
+                               "cluster": cluster_label, "dashboard": dashboard}
+    for st in states.values():
+        summary["experiments"][st.exp.name] = _write_index(st)
+    _write_json(out_root / "grid.json", summary)
+    log(f"grid: {len(tasks) - failed}/{len(tasks)} task(s) succeeded, "
+        f"{summary['wall_time_s']:.1f} s -> {out_root / 'grid.json'}")
+    return summary
+
+
+def _find_prerequisite(pre: PlanRequest, key: str, out_root: Path, outs: Sequence[Path],
+                       lib: Any) -> _Prereq:
+    """Already solved where run_experiment would look (output folders, then the library)?"""
+    from traj_gen.io.library import trajectory_id
+    from traj_gen.tasks.apex import load_trajectory
+
+    p = _Prereq(pre, key, f"{pre.task}:{key}")
+    found = find_solved(pre, [out_root, *outs])
+    if found is not None:
+        p.traj, p.found_at = load_trajectory(found), str(found)
+    elif lib is not None:
+        hit = lib.find(trajectory_id(pre.to_dict())) or lib.find_problem(key, pre.task)
+        traj = load_trajectory(hit) if hit is not None else None
+        if traj is not None and traj.success:
+            p.traj, p.found_at = traj, str(hit)
+    return p
+
+
+def _prerequisite_node(client: Any, p: _Prereq, by_problem: dict[tuple[str, str], _ExpState],
+                       seed_inputs: dict[str, list[Any]], run_id: str) -> Any:
+    """The graph node that yields ``p``: the optimum of a grid experiment posing the same
+    problem (its seeds are submitted already), else a solve of its own."""
+    st = by_problem.get((p.request.task, p.key))
+    if st is not None and st.exp.name in seed_inputs:
+        p.from_experiment = st.exp.name
+        return client.submit(pick_optimum, *seed_inputs[st.exp.name],
+                             key=f"prerequisite/{p.request.task}-{p.key}-{run_id}", pure=False,
+                             priority=PRIORITY_PREREQUISITE)
+    return client.submit(prerequisite_task, p.request.to_dict(),
+                         key=f"prerequisite/{p.request.task}-{p.key}-{run_id}", pure=False,
+                         priority=PRIORITY_PREREQUISITE)
+
+
+def _resumable(path: Path, request: PlanRequest) -> bool:
+    return path.is_file() and record_from_file(path, 0)["success"] and same_problem(path, request)
+
+
+def _resumed_result(record: dict[str, Any], path: Path) -> TaskResult:
+    from traj_gen.trajectory import Trajectory
+
+    return TaskResult(record, Trajectory.load(path))
+
+
+# ----- collecting results, on the client ----------------------------------------------------
+
+def _drain(client: Any, tasks: dict[str, _Task], own: Sequence[_Prereq],
+           states: dict[str, _ExpState], out_root: Path, lib: Any,
+           log: Callable[[str], None], progress: bool, poll_s: float, dashboard: str) -> int:
+    """Write each task's result as it finishes, until none is left; the number failed."""
+    from tqdm import tqdm
+
+    pending = dict(tasks)
+    own_pending = {p.node.key: p for p in own}
+    failed = 0
+    bar = tqdm(total=len(tasks), unit="task", disable=not progress, dynamic_ncols=True,
+               desc="grid", file=sys.stderr)
+    say = bar.write if progress else log
+    if progress and dashboard:
+        bar.write(f"Dask dashboard: {dashboard}")
+    try:
+        while pending or own_pending:
+            for key, p in list(own_pending.items()):
+                if p.node.done():
+                    own_pending.pop(key)
+                    _store_prerequisite(p, out_root, lib, say)
+            done = [t for t in pending.values() if t.future.done()]
+            for t in done:
+                pending.pop(t.future.key)
+                st = states[t.experiment]
+                rec = _collect(t, st, lib)
+                st.records[t.seed] = rec
+                _write_index(st)
+                failed += not rec["success"]
+                _say_record(t.experiment, rec, say)
+                bar.update(1)
+            running = _running(client, pending)
+            bar.set_postfix(done=bar.n - failed, running=running, failed=failed, refresh=False)
+            bar.refresh()
+            if pending or own_pending:
+                time.sleep(poll_s)
+    finally:
+        bar.close()
+    return failed
+
+
+def _collect(t: _Task, st: _ExpState, lib: Any) -> dict[str, Any]:
+    """The task's record, its seed file written (atomic) and recorded into the library."""
+    try:
+        res: TaskResult = t.future.result()
+    except Exception as exc:  # noqa: BLE001  (a raising task or a lost one: record, go on)
+        reason = f"{type(exc).__name__}: {exc}"
+        if t.prereqs and any(p.node.status == "error" for p in t.prereqs):
+            reason = f"prerequisite {t.prereqs[0].source} failed: {reason}"
+        return {"seed": t.seed, "success": False, "file": None, "wall_time_s": 0.0,
+                "stages": [], "failed_checks": [], "message": reason}
+    finally:
+        t.future.release()
+    rec = dict(res.record)
+    if res.traj is not None:
+        res.traj.save(t.out_file)  # Trajectory.save: temp file + rename
+        rec["file"] = t.out_file.name
+        if lib is not None and res.traj.success:
+            from traj_gen.io.library import trajectory_id
+
+            req = PlanRequest.from_dict({k: v for k, v in res.traj.request.items()
+                                         if k in PlanRequest.__dataclass_fields__})
+            rec["library_file"] = str(lib.record(
+                res.traj, trajectory_id(req.to_dict()), namespace="/grid",
+                wall_time=rec.get("wall_time_s"), problem_key=request_key(req)))
+        if st.prereqs and st.request.extras.get("apex") is None:
+            # The index names the apex the seeds were solved from (the first result's).
+            st.request = replace(st.request, extras={**st.request.extras,
+                                                     "apex": res.traj.request["extras"]["apex"]})
+    return rec
+
+
+def _store_prerequisite(p: _Prereq, out_root: Path, lib: Any, say: Callable[[str], None]) -> None:
+    """A prerequisite solved by its own task, kept where the next run looks for it."""
+    try:
+        res: TaskResult = p.node.result()
+    except Exception as exc:  # noqa: BLE001
+        say(f"prerequisite {p.source}: FAILED: {type(exc).__name__}: {exc}")
+        return
+    if not res.ok:
+        say(f"prerequisite {p.source}: FAILED: {res.record.get('message')}")
+        return
+    path = out_root / "prerequisites" / f"{p.request.task}_{p.key}.npz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    res.traj.save(path)
+    p.found_at = str(path)
+    if lib is not None:
+        from traj_gen.io.library import trajectory_id
+
+        lib.record(res.traj, trajectory_id(p.request.to_dict()), namespace="/grid",
+                   wall_time=res.record.get("wall_time_s"), problem_key=p.key)
+    say(f"prerequisite {p.source}: solved on {res.record['solved_on']['worker'] or 'local'} "
+        f"in {res.record['wall_time_s']:.1f} s -> {path}")
+
+
+def _running(client: Any, pending: dict[str, _Task]) -> int:
+    try:
+        processing = client.processing()
+    except Exception:  # noqa: BLE001  (the display must not end the grid)
+        return 0
+    return sum(1 for keys in processing.values() for k in keys if k in pending)
+
+
+def _say_record(name: str, r: dict[str, Any], say: Callable[[str], None]) -> None:
+    where = (r.get("solved_on") or {}).get("worker") or "?"
+    if r["success"]:
+        say(f"{name} seed {r['seed']}: success, objective {r['objective']:.6g}, wall "
+            f"{r['wall_time_s']:.1f} s on {where}")
+    else:
+        say(f"{name} seed {r['seed']}: FAILED: {r.get('message') or r.get('failed_checks')}")
+
+
+def _write_index(st: _ExpState) -> dict[str, Any]:
+    records = [st.records[s] for s in sorted(st.records)]
+    pre_info = [{"task": p.request.task, "request_key": p.key, "found_at": p.found_at,
+                 "from_experiment": p.from_experiment} for p in st.prereqs]
+    index = build_index(st.exp, st.request, records, pre_info, time.monotonic() - st.t0,
+                        workers=0)
+    index["scheduler"] = "dask"
+    _write_json(st.out / "results.json", index)
+    return index
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=str))
+    os.replace(tmp, path)

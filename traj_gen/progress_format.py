@@ -1,0 +1,43 @@
+"""Text for people watching a solve: one line per epsilon stage, the problem-size tally.
+
+Below both traj_gen/cli.py and traj_gen/runner.py (and the grid), so the runner does not reach
+up into the command line for its log lines, and every front end prints stages the same way.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from traj_gen.trajectory import StageStats
+
+
+def format_stage(s: StageStats, elapsed: float) -> str:
+    """One stage as a fixed-width line; ``elapsed`` is s since the caller's solve began."""
+    return (f"stage {s.index}  eps {s.eps:8.1e}  {s.objective_name:<10s} "
+            f"{s.status:<10s} iter {s.iterations:5d}  obj {s.objective:11.5g}  "
+            f"viol {s.constraint_violation:8.1e}  {s.wall_time:6.2f} s  (elapsed {elapsed:6.1f} s)")
+
+
+def format_problem_size(size: dict[str, int]) -> str:
+    """The NLP's size in the rows and wording of the thesis's Table 4.1."""
+    rows = [("Total number of variables", "variables"),
+            ("Variables with only lower bounds", "variables_only_lower"),
+            ("Variables with lower and upper bounds", "variables_lower_and_upper"),
+            ("Variables with only upper bounds", "variables_only_upper"),
+            ("Total of equality constraints", "equality_constraints"),
+            ("Total inequality constraints", "inequality_constraints"),
+            ("Lower bound inequality constraints", "inequality_only_lower"),
+            ("Upper and lower bound inequality constraints", "inequality_lower_and_upper"),
+            ("Upper bound inequality constraints", "inequality_only_upper"),
+            ("Complementarities", "complementarities")]
+    lines = ["problem size (Table 4.1 tally):"]
+    lines += [f"  {label:<46s} {size[key]:>7d}" for label, key in rows if key in size]
+    return "\n".join(lines)
+
+
+def stage_printer(label: str, t0: float,
+                  log: Callable[[str], None]) -> Callable[[StageStats], None]:
+    """A ``plan(progress=...)`` callback logging ``[label] <stage line>``, timed from ``t0``
+    (a ``time.monotonic()`` reading)."""
+    return lambda s: log(f"[{label}] {format_stage(s, time.monotonic() - t0)}")
