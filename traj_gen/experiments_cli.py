@@ -1,12 +1,15 @@
-"""``traj-gen run`` and ``traj-gen report``: multi-seed experiments from presets, and their report.
+"""``traj-gen run`` and ``traj-gen report``: experiment grids from presets, and their report.
 
-    traj-gen run config/experiments/biped_steady_2ms.yaml [--seeds 0 1 2] [--nodes N]
-                 [--final-eps E] [--workers 2] [--out DIR] [--apex-from FILE] [--library DIR]
-                 [--resume]
+    traj-gen run PRESET [PRESET ...] [--seeds 0 1 2] [--nodes N] [--final-eps E] [--out DIR]
+                 [--scheduler tcp://HOST:PORT | --cluster slurm --jobs K | --workers W]
+                 [--apex-from FILE] [--library DIR] [--resume] [--grid-config FILE]
+                 [--job-script] [--no-progress]
     traj-gen report DIR... [--out docs/results/X.md] [--no-plots]
 
-Hooked into traj_gen/cli.py (``_parser``: ``add_run_subparser(sub)``,
-``add_report_subparser(sub)``); ``python -m traj_gen.experiments_cli run ...`` works the same.
+A PRESET is a file (config/experiments/biped_steady_2ms.yaml) or its name (biped_steady_2ms).
+Every (preset, seed) is a Dask task (traj_gen/grid.py); experiment X lands in DIR/X/. Hooked
+into traj_gen/cli.py (``_parser``: ``add_run_subparser(sub)``, ``add_report_subparser(sub)``);
+``python -m traj_gen.experiments_cli run ...`` works the same.
 """
 
 from __future__ import annotations
@@ -14,25 +17,41 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
+
+from traj_gen.errors import InvalidRequest
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
 
 def add_run_subparser(subparsers: Any) -> argparse.ArgumentParser:
-    p = subparsers.add_parser("run", help="run a preset's seeds (config/experiments/*.yaml)")
-    p.add_argument("preset", help="config/experiments/<name>.yaml")
-    p.add_argument("--seeds", type=int, nargs="+", help="seeds (default: the preset's)")
-    p.add_argument("--nodes", type=int, help="N (default: the preset's)")
+    p = subparsers.add_parser("run", help="run presets' seeds as a Dask grid "
+                              "(config/experiments/*.yaml; docs/grids.md)")
+    p.add_argument("presets", nargs="+", metavar="PRESET",
+                   help="config/experiments/<name>.yaml, or just <name>")
+    p.add_argument("--seeds", type=int, nargs="+", help="seeds (default: each preset's)")
+    p.add_argument("--nodes", type=int, help="N (default: each preset's)")
     p.add_argument("--final-eps", type=float, help="last eps of the ladder")
-    p.add_argument("--workers", type=int, help="parallel seeds (default: min(2, cores))")
-    p.add_argument("--out", help="output folder (default: results/<preset name>)")
-    p.add_argument("--apex-from", help="steady-state trajectory (.npz/.mcap) for the apex")
-    p.add_argument("--library", help="io Library folder searched for prerequisites "
-                   "(a solved one is recorded there)")
+    p.add_argument("--out", default="results",
+                   help="grid folder; experiment X goes to OUT/X (default: %(default)s)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", help="address of a running Dask scheduler, "
+                       "e.g. tcp://HOST:8786 (default: an embedded LocalCluster)")
+    where.add_argument("--cluster", choices=("local", "slurm"), default="local",
+                       help="start the workers: here (default) or as SLURM jobs")
+    p.add_argument("--jobs", type=int, help="SLURM jobs to start (--cluster slurm)")
+    p.add_argument("--workers", type=int, help="LocalCluster worker processes "
+                   "(default: config/grid.yaml, else one per core)")
+    p.add_argument("--grid-config", help="cluster settings (default: config/grid.yaml)")
+    p.add_argument("--job-script", action="store_true",
+                   help="with --cluster slurm: print the SLURM job script and exit")
+    p.add_argument("--apex-from", help="steady-state trajectory (.npz/.mcap) for the apex of "
+                   "every acceleration, deceleration and turn preset")
+    p.add_argument("--library", help="io Library folder: prerequisites are looked up there, "
+                   "and every solution is recorded there")
     p.add_argument("--resume", action="store_true",
-                   help="read seeds already saved in --out back instead of re-solving them")
+                   help="read seeds already saved in OUT back instead of re-solving them")
+    p.add_argument("--no-progress", action="store_true", help="log lines, no progress bar")
     p.set_defaults(func=cmd_run)
     return p
 
@@ -49,18 +68,40 @@ def add_report_subparser(subparsers: Any) -> argparse.ArgumentParser:
 def cmd_run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from traj_gen.runner import default_resolver, load_experiment, run_experiment
+    from traj_gen.grid import run_grid
+    from traj_gen.grid_cluster import load_config, open_client, slurm_cluster
+    from traj_gen.runner import load_experiment, prerequisite_requests
 
-    exp = load_experiment(args.preset)
-    if args.apex_from:
-        exp.request = replace(exp.request, extras={**exp.request.extras,
-                                                   "apex_from": args.apex_from})
-    out = Path(args.out or Path("results") / exp.name)
-    resolver = default_resolver(search=[out, out.parent], library=args.library, save_to=out)
-    index = run_experiment(exp, out, seeds=args.seeds, nodes=args.nodes,
-                           final_eps=args.final_eps, workers=args.workers, resolver=resolver,
-                           resume=args.resume)
-    return EXIT_OK if index["success_count"] > 0 else EXIT_FAILED
+    if args.job_script:
+        if args.cluster != "slurm":
+            raise InvalidRequest("--job-script", "only with --cluster slurm")
+        with slurm_cluster(load_config(args.grid_config)["slurm"]) as cluster:
+            print(cluster.job_script())
+        return EXIT_OK
+    changes: dict[str, Any] = {}
+    if args.seeds is not None:
+        changes["seeds"] = list(args.seeds)
+    if args.nodes is not None:
+        changes["nodes"] = int(args.nodes)
+    if args.final_eps is not None:
+        changes["final_eps"] = float(args.final_eps)
+    experiments = []
+    for preset in args.presets:
+        exp = load_experiment(preset)
+        exp.request = replace(exp.request, **changes)
+        if args.apex_from and prerequisite_requests(exp, exp.request):
+            exp.request = replace(exp.request, extras={**exp.request.extras,
+                                                       "apex_from": args.apex_from})
+        if not prerequisite_requests(exp, exp.request):  # a bad field fails before any solve
+            exp.request.validate()
+        experiments.append(exp)
+    with open_client(args.scheduler, args.cluster, args.jobs, args.workers,
+                     args.grid_config) as (client, label):
+        summary = run_grid(experiments, args.out, client, resume=args.resume,
+                           library=args.library, progress=not args.no_progress,
+                           cluster_label=label)
+    ok = all(i["success_count"] > 0 for i in summary["experiments"].values())
+    return EXIT_OK if ok else EXIT_FAILED
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -73,8 +114,6 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from traj_gen.errors import InvalidRequest
-
     parser = argparse.ArgumentParser(prog="traj-gen", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     add_run_subparser(sub)

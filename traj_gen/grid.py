@@ -199,8 +199,9 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
              poll_s: float = 0.5, cluster_label: str = "",
              out_dirs: dict[str, Path] | None = None) -> dict[str, Any]:
     """Run every seed of every experiment on ``client``'s cluster into ``out_root/<name>/``
-    (``out_dirs[name]`` where given; module docstring). Returns ``{"experiments": {name: results.json index}, "tasks": n,
-    "failed": n, "wall_time_s": s}``, also written to ``out_root/grid.json``."""
+    (``out_dirs[name]`` where given; module docstring). Returns ``{"experiments": {name:
+    results.json index}, "tasks": n, "failed": n, "wall_time_s": s}``, also written to
+    ``out_root/grid.json``."""
     from traj_gen.io.library import Library
 
     out_root = Path(out_root)
@@ -369,7 +370,7 @@ def _collect(t: _Task, st: _ExpState, lib: Any) -> dict[str, Any]:
     """The task's record, its seed file written (atomic) and recorded into the library."""
     try:
         res: TaskResult = t.future.result()
-    except Exception as exc:  # noqa: BLE001  (a raising task or a lost one: record, go on)
+    except Exception as exc:  # a raising task or a lost one: record, go on
         reason = f"{type(exc).__name__}: {exc}"
         if t.prereqs and any(p.node.status == "error" for p in t.prereqs):
             reason = f"prerequisite {t.prereqs[0].source} failed: {reason}"
@@ -400,7 +401,7 @@ def _store_prerequisite(p: _Prereq, out_root: Path, lib: Any, say: Callable[[str
     """A prerequisite solved by its own task, kept where the next run looks for it."""
     try:
         res: TaskResult = p.node.result()
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         say(f"prerequisite {p.source}: FAILED: {type(exc).__name__}: {exc}")
         return
     if not res.ok:
@@ -422,7 +423,7 @@ def _store_prerequisite(p: _Prereq, out_root: Path, lib: Any, say: Callable[[str
 def _running(client: Any, pending: dict[str, _Task]) -> int:
     try:
         processing = client.processing()
-    except Exception:  # noqa: BLE001  (the display must not end the grid)
+    except Exception:  # the display must not end the grid
         return 0
     return sum(1 for keys in processing.values() for k in keys if k in pending)
 

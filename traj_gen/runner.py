@@ -62,14 +62,31 @@ class Experiment:
     description: str = ""
 
 
+PRESET_DIR = Path(__file__).resolve().parents[1] / "config" / "experiments"
+
+
+def preset_path(name: str | Path) -> Path:
+    """A preset file, or a preset name (``biped_turn_right45_2ms``) under config/experiments."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    named = PRESET_DIR / f"{path.name.removesuffix('.yaml')}.yaml"
+    if path.parent == Path(".") and named.is_file():
+        return named
+    known = sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+    raise InvalidRequest("preset", f"no such preset file or name: {name}; names: {known}")
+
+
 def load_experiment(path: str | Path) -> Experiment:
-    """Read a preset YAML (config/experiments/*.yaml); InvalidRequest names a bad key."""
-    path = Path(path)
-    if not path.is_file():
-        raise InvalidRequest("experiment", f"no such preset: {path}")
+    """Read a preset YAML (config/experiments/*.yaml, by path or name); InvalidRequest names a
+    bad key. A ``traj-gen plan`` preset (``request:`` and ``task:`` sections, e.g.
+    monopod_hop.yaml) is read as an experiment of the same name."""
+    path = preset_path(path)
     data = yaml.safe_load(path.read_text()) or {}
     if not isinstance(data, dict):
         raise InvalidRequest("experiment", f"{path}: the top level must be a mapping")
+    if "request" in data:
+        data = _plan_preset_as_experiment(data, path)
     unknown = sorted(set(data) - set(PRESET_KEYS))
     if unknown:
         raise InvalidRequest(unknown[0], f"unknown preset key in {path.name}; allowed: "
@@ -93,6 +110,25 @@ def load_experiment(path: str | Path) -> Experiment:
                       thesis=dict(data.get("thesis") or {}),
                       prerequisite=dict(data.get("prerequisite") or {}),
                       source=str(path), description=str(data.get("description", "")))
+
+
+def _plan_preset_as_experiment(data: dict[str, Any], path: Path) -> dict[str, Any]:
+    """A plan preset's ``request`` / ``task`` sections in the experiment preset's keys."""
+    req, task = dict(data.get("request") or {}), dict(data.get("task") or {})
+    unknown = sorted(set(data) - {"request", "task"})
+    if unknown:
+        raise InvalidRequest(unknown[0], f"unknown key beside request/task in {path.name}")
+    renamed = {"nodes": "N"}
+    out: dict[str, Any] = {"name": path.stem, "task": path.stem.replace("_", "-"),
+                           "params": task}
+    allowed = set(PRESET_KEYS) | set(renamed) | {"max_seed_attempts"}
+    for key, value in req.items():
+        if key not in allowed:
+            raise InvalidRequest(f"request.{key}", f"allowed in {path.name}: "
+                                 f"{sorted(allowed)}")
+        if key != "max_seed_attempts":  # an experiment runs every seed, one ladder each
+            out[renamed.get(key, key)] = value
+    return out
 
 
 def request_key(request: PlanRequest) -> str:
