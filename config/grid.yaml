@@ -13,3 +13,5 @@ slurm:                       # `traj-gen run ... --cluster slurm --jobs K` (dask
   python: null               # null = this interpreter: the venv must be on a shared filesystem
   local_directory: null      # worker scratch; null = the job's working directory
   log_directory: "dask-logs" # SLURM's stdout/stderr of every job
+  interface: null            # network interface the scheduler and workers talk on, e.g. ib0;
+                             # null = the host's default address (must reach the compute nodes)

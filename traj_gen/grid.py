@@ -219,7 +219,9 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
     outs = out_dirs or {}
     states = {e.name: _ExpState(e, e.request, Path(outs.get(e.name, out_root / e.name)))
               for e in experiments}
-    by_problem = {(s.request.task, request_key(s.request)): s for s in states.values()}
+    # Problems the grid solves as experiments of its own (the ones needing no apex).
+    by_problem = {(s.request.task, request_key(s.request)): s for s in states.values()
+                  if not prerequisite_requests(s.exp, s.request)}
 
     prereqs: dict[tuple[str, str], _Prereq] = {}
     for st in states.values():
@@ -441,8 +443,14 @@ def _write_index(st: _ExpState) -> dict[str, Any]:
     records = [st.records[s] for s in sorted(st.records)]
     pre_info = [{"task": p.request.task, "request_key": p.key, "found_at": p.found_at,
                  "from_experiment": p.from_experiment} for p in st.prereqs]
+    from traj_gen.errors import InvalidRequest
+
+    try:
+        key = request_key(st.request)
+    except InvalidRequest:  # the apex never came (its prerequisite failed): no problem key
+        key = ""
     index = build_index(st.exp, st.request, records, pre_info, time.monotonic() - st.t0,
-                        workers=0)
+                        workers=0, key=key)
     index["scheduler"] = "dask"
     _write_json(st.out / "results.json", index)
     return index

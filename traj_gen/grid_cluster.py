@@ -29,7 +29,7 @@ SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                      "MKL_NUM_THREADS": "1"}
 LOCAL_KEYS = ("workers", "dashboard_address")
 SLURM_KEYS = ("queue", "account", "cores", "memory", "walltime", "job_extra_directives",
-              "python", "local_directory", "log_directory")
+              "python", "local_directory", "log_directory", "interface")
 
 
 def load_config(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
@@ -88,7 +88,7 @@ def slurm_cluster(settings: dict[str, Any]) -> Any:
         raise InvalidRequest("slurm.cores", f"must be at least 1, got {n}")
     prologue = [f"export {k}={v}" for k, v in SINGLE_THREAD_ENV.items()]
     kwargs = {k: settings[k] for k in ("queue", "account", "walltime", "local_directory",
-                                       "log_directory") if settings.get(k)}
+                                       "log_directory", "interface") if settings.get(k)}
     return SLURMCluster(cores=n, processes=n, memory=str(settings.get("memory") or "4GB"),
                         job_extra_directives=list(settings.get("job_extra_directives") or []),
                         job_script_prologue=prologue,

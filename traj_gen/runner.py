@@ -437,8 +437,10 @@ def _log_record(r: dict[str, Any], log: Callable[[str], None]) -> None:
 
 
 def build_index(exp: Experiment, request: PlanRequest, records: list[dict[str, Any]],
-                prerequisites: list[dict[str, Any]], wall: float, workers: int
-                ) -> dict[str, Any]:
+                prerequisites: list[dict[str, Any]], wall: float, workers: int,
+                key: str | None = None) -> dict[str, Any]:
+    """The results.json index; ``key`` is the request_key when the caller has it already
+    (None: computed from ``request``)."""
     ok = [r for r in records if r["success"]]
     best = min(ok, key=lambda r: r["objective"]) if ok else None
     for r in records:
@@ -449,7 +451,8 @@ def build_index(exp: Experiment, request: PlanRequest, records: list[dict[str, A
         req["extras"] = {**req["extras"], "apex": {"source": apex.get("source", "")}}
     return {"experiment": exp.name, "preset": exp.source, "thesis": exp.thesis,
             "description": exp.description, "request": req,
-            "request_key": request_key(request), "prerequisites": prerequisites,
+            "request_key": request_key(request) if key is None else key,
+            "prerequisites": prerequisites,
             "seeds": records, "success_count": len(ok), "seed_count": len(records),
             "optimum_seed": best["seed"] if best else None,
             "optimum_file": best["file"] if best else None,
