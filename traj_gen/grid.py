@@ -233,11 +233,18 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
             st.prereqs.append(prereqs[k])
 
     # Experiments a prerequisite is picked from: their seeds are on the critical path.
-    picked_from = {s.exp.name for k, s in by_problem.items() if k in prereqs and not s.prereqs}
+    picked_from = {by_problem[k].exp.name for k, p in prereqs.items()
+                   if k in by_problem and p.traj is None}
     tasks: dict[str, _Task] = {}
     seed_inputs: dict[str, list[Any]] = {}  # per experiment: its seeds' futures or results
-    # Experiments without prerequisites go first: a pick over their seeds needs the futures.
-    for st in sorted(states.values(), key=lambda s: bool(s.prereqs)):
+    # Submission order matters as much as priority: idle workers take whatever reaches the
+    # scheduler first. So: the prerequisites' own solves, then the seeds they are picked
+    # from, then the other independent seeds, then the dependents (a pick needs the futures).
+    for p in prereqs.values():
+        if p.traj is None and (p.request.task, p.key) not in by_problem:
+            p.node = _prerequisite_node(client, p, by_problem, seed_inputs, run_id)
+    for st in sorted(states.values(),
+                     key=lambda s: (bool(s.prereqs), s.exp.name not in picked_from)):
         st.out.mkdir(parents=True, exist_ok=True)
         for p in st.prereqs:
             if p.traj is None and p.node is None:
