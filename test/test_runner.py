@@ -1,7 +1,7 @@
 """The multi-seed runner, presets, prerequisite resolution and the report, on tiny problems.
 
-The runner's mechanics (process pool, every seed kept, optimum marked, failed seeds, resume)
-run on crude monopod hops (N = 12, ladder stopped at eps = 100: two stages), solved in
+The runner's mechanics (seeds in parallel on the grid's LocalCluster, every seed kept,
+optimum marked, failed seeds, resume) run on crude monopod hops (N = 12, ladder stopped at eps = 100: two stages), solved in
 seconds. The biped experiments (a prerequisite found in a sibling folder, the report) reuse
 the session's small-N steady gait and acceleration (conftest.py): saved as an experiment's
 seed file, ``resume`` reads them back as the very problems the runner poses, so nothing biped
@@ -114,7 +114,7 @@ def test_runner_keeps_every_seed_and_marks_the_optimum(monopod_run):
     out, index = monopod_run
     on_disk = json.loads((out / "results.json").read_text())
     assert on_disk["optimum_file"] == index["optimum_file"]
-    assert on_disk["workers"] == 2  # two seeds, two workers: the process-pool path
+    assert on_disk["workers"] == 2  # two seeds, two workers: the parallel (Dask) path
     assert on_disk["seed_count"] == 2 and [r["seed"] for r in on_disk["seeds"]] == [0, 1]
     assert on_disk["success_count"] >= 1
     ok = [r for r in on_disk["seeds"] if r["success"]]
