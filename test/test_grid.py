@@ -60,7 +60,7 @@ def _start(cmd: list[str], log: Path) -> subprocess.Popen:
 def _stop(proc: subprocess.Popen) -> None:
     try:
         os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=10)
+        proc.wait(timeout=5)
     except ProcessLookupError:
         return
     except subprocess.TimeoutExpired:
@@ -84,29 +84,31 @@ def cluster(tmp_path_factory) -> Iterator[dict[str, Any]]:
                                 logs / f"{name}.log"))
         client = Client(address, timeout=60)
         client.wait_for_workers(len(WORKERS), timeout=60)
-        yield {"address": address, "client": client, "logs": logs}
-        client.close()
+        try:
+            yield {"address": address, "client": client, "logs": logs}
+        finally:
+            client.close(timeout=10)
     finally:
         for proc in reversed(procs):
             _stop(proc)
 
 
-def _executing(dask_worker: Any) -> list[str]:
-    return [str(ts.key) for ts in dask_worker.state.executing]
-
-
 def _kill_mid_hop(address: str, killed: dict[str, Any], stop: threading.Event) -> None:
-    """SIGKILL the worker process solving a monopod hop once it has been at it for 3 s
+    """SIGKILL the worker process solving a monopod hop once it has been at it for 8 s
     (past the model build, into the ladder)."""
     from distributed import Client
 
     seen: dict[tuple[str, str], float] = {}
     with Client(address, timeout=30) as client:
         while not stop.is_set():
-            for addr, keys in client.run(_executing).items():
+            # A lambda travels by value; a function of this module would need it importable
+            # on the workers.
+            executing = client.run(lambda dask_worker: [str(ts.key) for ts in
+                                                        dask_worker.state.executing])
+            for addr, keys in executing.items():
                 for key in (k for k in keys if k.startswith("monopod_hop/seed-")):
                     first = seen.setdefault((addr, key), time.monotonic())
-                    if time.monotonic() - first >= 3.0:
+                    if time.monotonic() - first >= 8.0:
                         pid = client.run(os.getpid, workers=[addr])[addr]
                         os.kill(pid, signal.SIGKILL)
                         killed.update(address=addr, pid=pid, keys=[key])
