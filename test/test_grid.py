@@ -271,3 +271,18 @@ def test_local_cluster_workers_run_blas_single_threaded(monkeypatch):
     assert on["worker"].startswith("tcp://127.0.0.1:") and on["pid"] != os.getpid()
     assert on["threads"] == {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                              "MKL_NUM_THREADS": "1"}
+
+
+def test_cli_sends_presets_to_a_scheduler(cluster, tmp_path):
+    from traj_gen.experiments_cli import main
+
+    # Crude hops (N = 12, the ladder stopped at eps 100): the command's plumbing, in seconds.
+    code = main(["run", "monopod_hop", "--seeds", "3", "--nodes", "12", "--final-eps", "100",
+                 "--scheduler", cluster["address"], "--out", str(tmp_path), "--no-progress"])
+    index = json.loads((tmp_path / "monopod_hop" / "results.json").read_text())
+    assert code == 0 and index["scheduler"] == "dask"
+    (rec,) = index["seeds"]
+    assert rec["seed"] == 3 and rec["success"] and rec["stages"][-1]["eps"] == 100.0
+    assert rec["solved_on"]["worker_name"] in WORKERS
+    assert (tmp_path / "monopod_hop" / "seed_3.npz").is_file()
+    assert json.loads((tmp_path / "grid.json").read_text())["tasks"] == 1
