@@ -9,6 +9,8 @@ seed is recorded, not replaced by another seed. The result with the lowest final
 is marked the optimum; success counts are reported. Every result is saved
 (``seed_<k>.npz``, failed seeds too when they produced a trajectory that failed verification)
 beside ``results.json``: the index of seeds (success, objective, wall time, stages).
+With ``workers > 1`` the seeds run on an embedded Dask LocalCluster through the grid
+(traj_gen/grid.py), the same machinery ``traj-gen run`` sends whole grids through.
 
 Prerequisites: accel/decel/turn need the apex of the steady-state gait at the same speed
 (``task.prerequisites(request) -> [PlanRequest]``). They are resolved once, before the seeds,
