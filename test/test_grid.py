@@ -214,6 +214,11 @@ def test_duplicate_experiment_names_are_refused(cluster, tmp_path):
     with pytest.raises(InvalidRequest) as exc:
         run_grid([hop, hop], tmp_path, cluster["client"], progress=False)
     assert exc.value.field == "preset" and "monopod_hop" in str(exc.value)
+    # A bad field is named before anything reaches the workers.
+    hop.request = replace(hop.request, friction="ice")
+    with pytest.raises(InvalidRequest) as exc:
+        run_grid([hop], tmp_path, cluster["client"], progress=False)
+    assert exc.value.field == "friction" and not list(tmp_path.iterdir())
 
 
 # ----- the SLURM path: the job script dask-jobqueue would submit (no SLURM here) ---------

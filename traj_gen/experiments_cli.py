@@ -92,8 +92,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.apex_from and prerequisite_requests(exp, exp.request):
             exp.request = replace(exp.request, extras={**exp.request.extras,
                                                        "apex_from": args.apex_from})
-        if not prerequisite_requests(exp, exp.request):  # a bad field fails before any solve
-            exp.request.validate()
         experiments.append(exp)
     with open_client(args.scheduler, args.cluster, args.jobs, args.workers,
                      args.grid_config) as (client, label):

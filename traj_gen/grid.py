@@ -219,9 +219,10 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
     outs = out_dirs or {}
     states = {e.name: _ExpState(e, e.request, Path(outs.get(e.name, out_root / e.name)))
               for e in experiments}
-    # Problems the grid solves as experiments of its own (the ones needing no apex).
-    by_problem = {(s.request.task, request_key(s.request)): s for s in states.values()
-                  if not prerequisite_requests(s.exp, s.request)}
+    # Problems the grid solves as experiments of its own (the ones needing no apex). A bad
+    # field is reported now, naming it, not by every worker after the grid has started.
+    by_problem = {(s.request.task, request_key(s.request.validate())): s
+                  for s in states.values() if not prerequisite_requests(s.exp, s.request)}
 
     prereqs: dict[tuple[str, str], _Prereq] = {}
     for st in states.values():
