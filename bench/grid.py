@@ -175,8 +175,17 @@ def projection(paths: list[Path], worker_counts: list[int]) -> dict[str, Any]:
     times = read_plan_times(paths)
     plans, notes = thesis_plans(dict(times))
     total = sum(p["s"] for p in plans)
+    # No schedule beats the longest steady state followed by its longest dependent.
+    longest = {}
+    for p in plans:
+        g = p["group"] or p["after"]
+        slot = "steady" if p["group"] else "after"
+        longest.setdefault(g, {"steady": 0.0, "after": 0.0})
+        longest[g][slot] = max(longest[g][slot], p["s"])
+    critical = max(v["steady"] + v["after"] for v in longest.values())
     return {"plan_times_from": [str(p) for p in paths], "plan_times_s": times,
             "notes": notes, "plans": len(plans), "plan_hours": total / 3600,
+            "critical_path_h": critical / 3600,
             "makespan_h": {str(w): makespan(plans, w) / 3600 for w in worker_counts}}
 
 
@@ -207,8 +216,11 @@ def main(argv: list[str] | None = None) -> int:
     proj = projection(args.plan_times, [1, 2, 64])
     result["projection"] = proj
     result["uptime_after"] = _uptime()
-    print(f"thesis grid: {proj['plans']} plans, {proj['plan_hours']:.1f} plan-hours; makespan "
-          + ", ".join(f"{w} workers {h:.1f} h" for w, h in proj["makespan_h"].items()))
+    print(f"thesis grid: {proj['plans']} plans, {proj['plan_hours']:.1f} plan-hours, critical "
+          f"path {proj['critical_path_h']:.2f} h; makespan "
+          + ", ".join(f"{w} workers {h:.2f} h" for w, h in proj["makespan_h"].items()))
+    print("  per-plan times [s]: " + ", ".join(f"{k} {v:.0f}"
+                                                for k, v in proj["plan_times_s"].items()))
     for n in proj["notes"]:
         print(f"  note: {n}")
     if args.json:
