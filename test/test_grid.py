@@ -291,3 +291,23 @@ def test_cli_sends_presets_to_a_scheduler(cluster, tmp_path):
     assert rec["solved_on"]["worker_name"] in WORKERS
     assert (tmp_path / "monopod_hop" / "seed_3.npz").is_file()
     assert json.loads((tmp_path / "grid.json").read_text())["tasks"] == 1
+
+
+def test_bench_projection_schedules_dependents_after_their_gait(tmp_path):
+    import grid as bench_grid
+
+    steady = [{"name": f"s{i}", "s": 10.0, "group": "g", "after": ""} for i in range(2)]
+    turns = [{"name": f"t{i}", "s": 20.0, "group": "", "after": "g"} for i in range(2)]
+    hops = [{"name": f"h{i}", "s": 5.0, "group": "", "after": ""} for i in range(4)]
+    plans = steady + turns + hops
+    assert bench_grid.makespan(plans, 1) == 80.0  # one worker: the sum
+    # Two workers: the gait's seeds first (10 s), then both turns (20 s), hops fill in after.
+    assert bench_grid.makespan(plans, 2) == 40.0
+    assert bench_grid.makespan(plans, 64) == 30.0  # the critical path: gait, then a turn
+    times = tmp_path / "times.json"
+    times.write_text(json.dumps({"steady-state": 100.0, "turn": 200.0, "monopod-hop": 5.0}))
+    proj = bench_grid.projection([times], [1, 64])
+    assert proj["plans"] == 24 * 5 + bench_grid.MONOPOD_STUDY
+    assert proj["makespan_h"]["1"] == pytest.approx(proj["plan_hours"])
+    assert proj["critical_path_h"] <= proj["makespan_h"]["64"] < proj["makespan_h"]["1"] / 10
+    assert any("acceleration" in n for n in proj["notes"])  # a stand-in time is said
