@@ -155,7 +155,7 @@ def test_grid_survives_a_killed_worker_and_every_result_verifies(killed_grid, cl
             assert rec["success"], rec.get("message")
             on = rec["solved_on"]
             assert on["threads"]["OMP_NUM_THREADS"] == "1"
-            assert on["versions"]["distributed"] and on["host"]
+            assert on["versions"]["distributed"] and on["host"] and on["traj_gen_commit"]
             names.add(on["worker_name"])
             addresses[(exp, rec["seed"])] = on["worker"]
             traj = Trajectory.load(out / exp / rec["file"])

@@ -90,7 +90,20 @@ def where_solved() -> dict[str, Any]:
     return {"host": socket.gethostname(), "worker": worker["address"],
             "worker_name": worker["name"], "pid": os.getpid(),
             "python": platform.python_version(), "versions": versions,
+            "traj_gen_commit": _commit(),
             "threads": {k: os.environ.get(k) for k in THREAD_VARIABLES}}
+
+
+def _commit() -> str | None:
+    """The checkout's commit (the package version alone says nothing between releases)."""
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), "rev-parse",
+                              "--short", "HEAD"], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
 
 
 @dataclass
