@@ -2,10 +2,11 @@
 
 The runner's mechanics (seeds in parallel on the grid's LocalCluster, every seed kept,
 optimum marked, failed seeds, resume) run on crude monopod hops (N = 12, ladder stopped at
-eps = 100: two stages), solved in seconds. The biped experiments (a prerequisite found in a sibling folder, the report) reuse
-the session's small-N steady gait and acceleration (conftest.py): saved as an experiment's
-seed file, ``resume`` reads them back as the very problems the runner poses, so nothing biped
-is solved here again. Physics at realistic N is test_tasks_biped.py's job.
+eps = 100: two stages), solved in seconds. The biped experiments (a prerequisite found in a
+sibling folder, the report) reuse the session's small-N steady gait and acceleration
+(conftest.py): saved as an experiment's seed file, ``resume`` reads them back as the very
+problems the runner poses, so nothing biped is solved here again. Physics at realistic N is
+test_tasks_biped.py's job.
 """
 
 from __future__ import annotations
