@@ -9,6 +9,8 @@ seed is recorded, not replaced by another seed. The result with the lowest final
 is marked the optimum; success counts are reported. Every result is saved
 (``seed_<k>.npz``, failed seeds too when they produced a trajectory that failed verification)
 beside ``results.json``: the index of seeds (success, objective, wall time, stages).
+With ``workers > 1`` the seeds run on an embedded Dask LocalCluster through the grid
+(traj_gen/grid.py), the same machinery ``traj-gen run`` sends whole grids through.
 
 Prerequisites: accel/decel/turn need the apex of the steady-state gait at the same speed
 (``task.prerequisites(request) -> [PlanRequest]``). They are resolved once, before the seeds,
@@ -26,11 +28,9 @@ experiment's request, so each seed's request (and its saved metadata) is self-co
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from traj_gen.errors import InvalidRequest
+from traj_gen.progress_format import stage_printer
 from traj_gen.request import PlanRequest
 
 if TYPE_CHECKING:
@@ -63,14 +64,31 @@ class Experiment:
     description: str = ""
 
 
+PRESET_DIR = Path(__file__).resolve().parents[1] / "config" / "experiments"
+
+
+def preset_path(name: str | Path) -> Path:
+    """A preset file, or a preset name (``biped_turn_right45_2ms``) under config/experiments."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    named = PRESET_DIR / f"{path.name.removesuffix('.yaml')}.yaml"
+    if path.parent == Path(".") and named.is_file():
+        return named
+    known = sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+    raise InvalidRequest("preset", f"no such preset file or name: {name}; names: {known}")
+
+
 def load_experiment(path: str | Path) -> Experiment:
-    """Read a preset YAML (config/experiments/*.yaml); InvalidRequest names a bad key."""
-    path = Path(path)
-    if not path.is_file():
-        raise InvalidRequest("experiment", f"no such preset: {path}")
+    """Read a preset YAML (config/experiments/*.yaml, by path or name); InvalidRequest names a
+    bad key. A ``traj-gen plan`` preset (``request:`` and ``task:`` sections, e.g.
+    monopod_hop.yaml) is read as an experiment of the same name."""
+    path = preset_path(path)
     data = yaml.safe_load(path.read_text()) or {}
     if not isinstance(data, dict):
         raise InvalidRequest("experiment", f"{path}: the top level must be a mapping")
+    if "request" in data:
+        data = _plan_preset_as_experiment(data, path)
     unknown = sorted(set(data) - set(PRESET_KEYS))
     if unknown:
         raise InvalidRequest(unknown[0], f"unknown preset key in {path.name}; allowed: "
@@ -94,6 +112,25 @@ def load_experiment(path: str | Path) -> Experiment:
                       thesis=dict(data.get("thesis") or {}),
                       prerequisite=dict(data.get("prerequisite") or {}),
                       source=str(path), description=str(data.get("description", "")))
+
+
+def _plan_preset_as_experiment(data: dict[str, Any], path: Path) -> dict[str, Any]:
+    """A plan preset's ``request`` / ``task`` sections in the experiment preset's keys."""
+    req, task = dict(data.get("request") or {}), dict(data.get("task") or {})
+    unknown = sorted(set(data) - {"request", "task"})
+    if unknown:
+        raise InvalidRequest(unknown[0], f"unknown key beside request/task in {path.name}")
+    renamed = {"nodes": "N"}
+    out: dict[str, Any] = {"name": path.stem, "task": path.stem.replace("_", "-"),
+                           "params": task}
+    allowed = set(PRESET_KEYS) | set(renamed) | {"max_seed_attempts"}
+    for key, value in req.items():
+        if key not in allowed:
+            raise InvalidRequest(f"request.{key}", f"allowed in {path.name}: "
+                                 f"{sorted(allowed)}")
+        if key != "max_seed_attempts":  # an experiment runs every seed, one ladder each
+            out[renamed.get(key, key)] = value
+    return out
 
 
 def request_key(request: PlanRequest) -> str:
@@ -180,7 +217,7 @@ def resolve_prerequisite(request: PlanRequest, search: Sequence[str | Path] = ()
     if solve is None:
         from traj_gen.optimize.planner import plan
 
-        traj = plan(request, progress=_stage_printer("prereq", t0, log))
+        traj = plan(request, progress=stage_printer("prereq", t0, log))
     else:
         traj = solve(request)
     wall = time.monotonic() - t0
@@ -259,24 +296,18 @@ def attach_prerequisites(request: PlanRequest, trajs: Sequence[Any],
 
 # ----- seeds --------------------------------------------------------------------------------
 
-def _stage_printer(label: str, t0: float, log: Callable[[str], None]) -> Callable:
-    from traj_gen.cli import format_stage
-
-    return lambda s: log(f"[{label}] {format_stage(s, time.monotonic() - t0)}")
-
-
-def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
-    """One seed's ladder (runs in a worker process). Returns its results.json record."""
+def solve_seed_trajectory(request: PlanRequest) -> tuple[dict[str, Any], Any]:
+    """One seed's ladder (``request.seeds[0]``): its results.json record (``file`` not yet
+    set) and its Trajectory (None when no trajectory came out). SolveFailed is a record."""
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.planner import plan
 
-    request = PlanRequest.from_dict(request_data)
     seed = request.seeds[0]
     t0 = time.monotonic()
     record: dict[str, Any] = {"seed": seed, "success": False, "file": None}
     try:
-        traj = plan(request, progress=_stage_printer(f"seed {seed}", t0,
-                                                     lambda s: print(s, flush=True)))
+        traj = plan(request, progress=stage_printer(f"seed {seed}", t0,
+                                                    lambda s: print(s, flush=True)))
     except SolveFailed as exc:
         record["wall_time_s"] = time.monotonic() - t0
         record["message"] = str(exc)
@@ -284,14 +315,21 @@ def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
         record["stages"] = [asdict(s) for a in attempts for s in a.stages]
         record["failed_checks"] = [k for a in attempts for k in
                                    (a.verification or {}).get("failed", [])]
-        return record
+        return record, None
     record.update(success=traj.success, wall_time_s=time.monotonic() - t0,
                   objective=float(traj.stages[-1].objective), duration_s=traj.duration,
                   stages=[asdict(s) for s in traj.stages],
                   iterations=int(sum(s.iterations for s in traj.stages)),
                   failed_checks=list(traj.verification.get("failed", [])))
-    traj.save(out_file)
-    record["file"] = Path(out_file).name
+    return record, traj
+
+
+def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
+    """One seed's ladder, saved to ``out_file``. Returns its results.json record."""
+    record, traj = solve_seed_trajectory(PlanRequest.from_dict(request_data))
+    if traj is not None:
+        traj.save(out_file)
+        record["file"] = Path(out_file).name
     return record
 
 
@@ -345,6 +383,8 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
 
     jobs = {s: replace(request, seeds=[s], max_seed_attempts=1).to_dict() for s in request.seeds}
     n_workers = workers or min(2, os.cpu_count() or 1)
+    if n_workers < 1:
+        raise InvalidRequest("workers", f"must be at least 1, got {n_workers}")
     log(f"{exp.name}: {request.task} v = {request.target_speed} turn = {request.turn_angle} "
         f"N = {request.nodes} final eps = {request.final_eps:g}, seeds {request.seeds}, "
         f"{n_workers} worker(s)")
@@ -352,7 +392,7 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
     if resume:  # seeds already solved into out/ (same problem) are read back, not re-solved
         for s in [s for s in jobs if (out / f"seed_{s}.npz").is_file()]:
             rec = record_from_file(out / f"seed_{s}.npz", s)
-            if rec["success"] and _same_problem(out / f"seed_{s}.npz", request):
+            if rec["success"] and same_problem(out / f"seed_{s}.npz", request):
                 records.append(rec)
                 jobs.pop(s)
                 log(f"seed {s}: resumed from {out / f'seed_{s}.npz'}")
@@ -360,14 +400,15 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
         for s, data in jobs.items():
             records.append(solve_seed(data, str(out / f"seed_{s}.npz")))
             _log_record(records[-1], log)
-    else:
-        ctx = multiprocessing.get_context("spawn")  # no forked solver state across workers
-        with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-            futures = {pool.submit(solve_seed, data, str(out / f"seed_{s}.npz")): s
-                       for s, data in jobs.items()}
-            for fut in as_completed(futures):
-                records.append(fut.result())
-                _log_record(records[-1], log)
+    else:  # in parallel: the grid's machinery on an embedded LocalCluster (traj_gen/grid.py)
+        from traj_gen.grid import run_grid
+        from traj_gen.grid_cluster import local_client
+
+        todo = replace(exp, request=replace(request, seeds=list(jobs)))
+        with local_client(n_workers) as (client, label):
+            summary = run_grid([todo], out, client, out_dirs={exp.name: out}, log=log,
+                               progress=False, cluster_label=label)
+        records += summary["experiments"][exp.name]["seeds"]
     records.sort(key=lambda r: r["seed"])
     index = build_index(exp, request, records, pre_info, time.monotonic() - t_start, n_workers)
     (out / "results.json").write_text(json.dumps(index, indent=1, default=str))
@@ -376,7 +417,8 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
     return index
 
 
-def _same_problem(path: Path, request: PlanRequest) -> bool:
+def same_problem(path: Path, request: PlanRequest) -> bool:
+    """Does the seed file at ``path`` solve the problem ``request`` poses (``request_key``)?"""
     from traj_gen.trajectory import Trajectory
 
     saved = dict(Trajectory.load(path).request or {})
@@ -397,8 +439,10 @@ def _log_record(r: dict[str, Any], log: Callable[[str], None]) -> None:
 
 
 def build_index(exp: Experiment, request: PlanRequest, records: list[dict[str, Any]],
-                prerequisites: list[dict[str, Any]], wall: float, workers: int
-                ) -> dict[str, Any]:
+                prerequisites: list[dict[str, Any]], wall: float, workers: int,
+                key: str | None = None) -> dict[str, Any]:
+    """The results.json index; ``key`` is the request_key when the caller has it already
+    (None: computed from ``request``)."""
     ok = [r for r in records if r["success"]]
     best = min(ok, key=lambda r: r["objective"]) if ok else None
     for r in records:
@@ -409,7 +453,8 @@ def build_index(exp: Experiment, request: PlanRequest, records: list[dict[str, A
         req["extras"] = {**req["extras"], "apex": {"source": apex.get("source", "")}}
     return {"experiment": exp.name, "preset": exp.source, "thesis": exp.thesis,
             "description": exp.description, "request": req,
-            "request_key": request_key(request), "prerequisites": prerequisites,
+            "request_key": request_key(request) if key is None else key,
+            "prerequisites": prerequisites,
             "seeds": records, "success_count": len(ok), "seed_count": len(records),
             "optimum_seed": best["seed"] if best else None,
             "optimum_file": best["file"] if best else None,
