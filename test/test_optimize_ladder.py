@@ -172,21 +172,29 @@ def test_pace_guard_limit_grace_and_off_switch():
         assert ticks[-1] is trips and not any(ticks[:-1])
 
 
-class _WarmRunsOutOfTime:
-    """The real backend, but a multiplier-warm-started solve gets 1 ms: it ends time_limit."""
+class _Recording:
+    """The real backend; remembers each solve's options and (warm?, status)."""
 
     def __init__(self, backend):
-        self.inner, self.name, self.calls = backend, backend.name, []
+        self.inner, self.name, self.options, self.calls = backend, backend.name, [], []
 
     def __getattr__(self, attr):
         return getattr(self.inner, attr)
 
     def solve(self, model, options, warm=None):
-        if options.warm_start_multipliers:
-            options = replace(options, max_wall_time=1e-3)
+        self.options.append(options)
         result = self.inner.solve(model, options, warm)
         self.calls.append((options.warm_start_multipliers, result.status))
         return result
+
+
+class _WarmRunsOutOfTime(_Recording):
+    """The real backend, but a multiplier-warm-started solve gets 1 ms: it ends time_limit."""
+
+    def solve(self, model, options, warm=None):
+        if options.warm_start_multipliers:
+            options = replace(options, max_wall_time=1e-3)
+        return super().solve(model, options, warm)
 
 
 def test_a_warm_solve_out_of_time_is_not_retried_cold(robot):
@@ -202,20 +210,6 @@ def test_a_warm_solve_out_of_time_is_not_retried_cold(robot):
     [attempt] = info.value.attempts
     assert [s.status for s in attempt.stages] == ["solved", "time_limit"]
     assert attempt.stages[1].solves == 1 and attempt.stages[1].fallback_reason == ""
-
-
-class _Recording:
-    """The real backend; remembers each solve's options."""
-
-    def __init__(self, backend):
-        self.inner, self.name, self.options = backend, backend.name, []
-
-    def __getattr__(self, attr):
-        return getattr(self.inner, attr)
-
-    def solve(self, model, options, warm=None):
-        self.options.append(options)
-        return self.inner.solve(model, options, warm)
 
 
 def test_a_first_solve_that_slows_down_is_retried_with_its_fallback_options(robot):
