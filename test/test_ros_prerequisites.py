@@ -80,8 +80,9 @@ def plan_turn_through_node(steady: Any, library: Path) -> PlannedTurn:
         assert client.wait_for_server(timeout_sec=10.0)
         goal = PlanAction.Goal()
         goal.request = biped_request("turn", turn_angle=TURN_DEG).request
-        feedback: list = []
-        handle = _wait(client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(
+        feedback: list = []  # the solves' stages; the queue's own "queued" feedback aside
+        handle = _wait(client.send_goal_async(goal, feedback_callback=lambda f: (
+            feedback if f.feedback.solve != "queued" else []).append(
             (f.feedback.solve, f.feedback.stage))), 10.0)
         result = _wait(handle.get_result_async(), 3600.0)
     finally:
@@ -96,7 +97,9 @@ def test_turn_without_an_apex_takes_the_gait_from_the_library(planned_turn, stea
     assert turn.status == GoalStatus.STATUS_SUCCEEDED, turn.result.message
     assert turn.result.stats.verified and turn.trajectory.success
     assert f"apex from library file {turn.steady_file}" in turn.result.message
-    assert turn.feedback and {solve for solve, _ in turn.feedback} == {"turn"}  # no gait solve
+    # "queued" is the wait for the planner's queue (docs/ros.md); no gait solve
+    assert turn.feedback and {solve for solve, _ in turn.feedback if solve != "queued"} \
+        == {"turn"}
     apex = turn.trajectory.request["extras"]["apex"]
     assert apex["q"] == [float(v) for v in steady.q[0]]
     assert apex["dq"] == [float(v) for v in steady.dq[0]]
@@ -128,8 +131,9 @@ def test_gait_solve_is_streamed_labelled_and_cancellable(tmp_path):
         assert client.wait_for_server(timeout_sec=10.0)
         goal = PlanAction.Goal()
         goal.request = biped_request("deceleration", nodes=8, seeds=list(range(100))).request
-        feedback: list = []
-        handle = _wait(client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(
+        feedback: list = []  # the solves' stages; the queue's own "queued" feedback aside
+        handle = _wait(client.send_goal_async(goal, feedback_callback=lambda f: (
+            feedback if f.feedback.solve != "queued" else []).append(
             (f.feedback.solve, f.feedback.stage))), 10.0)
         assert handle.accepted
         assert wait_for(feedback, 1, timeout=240.0), "no stage of the gait finished"
