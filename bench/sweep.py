@@ -5,9 +5,11 @@ tool behind the settings in config/solver.yaml (bench/findings.md lists the runs
         --extras '{horizon: 1.0, swing_height: 0.05}' --final-eps 1000 \\
         --ladder '{mu_strategy: monotone}' --tag s0-monotone
 
-``--ladder`` is YAML merged over config/solver.yaml's ladder (for the request's robot);
-``--final-eps 1000`` runs stage 0 alone. Each run appends one JSON line (stages, their
-profiles and every solve's iteration trace) to ``--out``.
+``--ladder`` is YAML merged over config/solver.yaml's ladder (for the request's robot and
+task); ``--final-eps 1000`` runs stage 0 alone. An acceleration, deceleration or turn
+takes its apex from a steady-state file:
+``--task turn --turn-angle 45 --extras '{apex_from: S.npz}'``. Each run appends one JSON
+line (stages, their profiles and every solve's iteration trace) to ``--out``.
 """
 
 from __future__ import annotations
@@ -63,6 +65,7 @@ def main() -> int:
     ap.add_argument("--nodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--speed", type=float, default=None)
+    ap.add_argument("--turn-angle", type=float, default=0.0, help="deg (task turn)")
     ap.add_argument("--extras", default="{}", help="task parameters (YAML)")
     ap.add_argument("--ladder", default="{}", help="ladder overrides (YAML)")
     ap.add_argument("--settings", default="default",
@@ -82,8 +85,9 @@ def main() -> int:
 
     req = PlanRequest(robot=a.robot, task=a.task, friction=a.friction, mu=a.mu, nodes=a.nodes,
                       seeds=[a.seed], max_seed_attempts=1, final_eps=a.final_eps,
-                      backend="casadi", target_speed=a.speed, extras=yaml.safe_load(a.extras))
-    base = PlannerSettings.load(robot=a.robot)
+                      backend="casadi", target_speed=a.speed, turn_angle=a.turn_angle,
+                      extras=yaml.safe_load(a.extras))
+    base = PlannerSettings.load(robot=a.robot, task=a.task)
     start = asdict(base.ladder)
     if a.settings != "default":
         start = yaml.safe_load((ROOT / "bench" / "settings" / f"{a.settings}.yaml")

@@ -290,7 +290,7 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
     robot = load_robot(request.robot)
     rec["load_robot_s"] = time.perf_counter() - t
 
-    base = PlannerSettings.load(robot=request.robot)
+    base = PlannerSettings.load(robot=request.robot, task=request.task)
     if spec.get("settings_file"):  # a named variant (bench/settings/): its whole ladder
         ladder = yaml.safe_load(Path(spec["settings_file"]).read_text())["ladder"]
         base = replace(base, ladder=LadderConfig.from_dict(ladder))

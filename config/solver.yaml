@@ -37,6 +37,17 @@ ladder:
   slow_start_factor: 3.0     # stage 0 is stopped for that retry when its mean s/iteration after
   slow_start_grace: 30.0     # its first 10 exceeds 3x theirs (judged after 30 s); null: off
   trace_iterations: true     # StageStats.profile: where the iterations went (no measurable cost)
+# Per robot and per task, merged over the ladder (robots.<robot>.ladder, then
+# tasks.<task>.ladder): a setting measured to help one and hurt another lives here.
+tasks:
+  turn:
+    ladder:
+      stage_options:         # the turn's stage 0 degenerates under adaptive: biped N=24 from
+        initialize: {mu_strategy: monotone}  # the apex, seed 0: 534 iterations in 240 s vs
+      fallback_options:      # monotone's 596 in 104 s; seed 1: > 180 s vs 340 in 57 s. The
+        initialize: {mu_strategy: adaptive}  # steady state (146/49 vs 436/203 iterations) and
+                             # deceleration (200 vs 390) keep adaptive; acceleration is even
+                             # (408 vs 432). bench/findings.md, fifth session
 seeding:
   strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)
   rate_range: 1.0            # |dq| range of the uniform strategy (SI per s)

@@ -1,7 +1,9 @@
 """Small-N biped solves shared by several test modules (the session fixtures in conftest.py).
 
-N = 24 and final eps = 1e-2 keep each ladder at ~1-2.5 min on one shared core (measured:
-steady 80 s, accel 118 s, turn 134 s); every result must also pass the verifier.
+N = 24 and final eps = 1e-2 keep each ladder at ~1-3 min on one quiet core (measured
+2026-12-16, seed 0: steady 118 s, turn 177 s); every result must also pass the verifier.
+conftest.py makes each of them once per test run, whichever pytest-xdist worker needs it
+first.
 """
 
 from __future__ import annotations

@@ -110,3 +110,33 @@ def test_robot_section_merges_over_the_ladder(tmp_path, monkeypatch) -> None:
     assert PlannerSettings.load(robot="monopod").ladder.stage_options == {
         "torque": {"tol": 1e-4}}
     assert PlannerSettings.load().ladder.tol == 1e-6
+
+
+def test_task_section_merges_over_the_robot_section(tmp_path, monkeypatch) -> None:
+    from traj_gen.optimize.planner import PlannerSettings
+
+    (tmp_path / "solver.yaml").write_text(
+        "ladder:\n  stage_options: {torque: {tol: 1.0e-4}}\n"
+        "robots:\n  biped:\n    ladder:\n      stage_options: {initialize: {mu_strategy: "
+        "monotone}}\n"
+        "tasks:\n  turn:\n    ladder:\n      stage_options: {initialize: {mu_strategy: "
+        "adaptive, mu_init: 0.01}}\n")
+    monkeypatch.setenv("TRAJ_GEN_CONFIG", str(tmp_path))
+    turn = PlannerSettings.load(robot="biped", task="turn").ladder
+    assert turn.stage_options == {"torque": {"tol": 1e-4},
+                                  "initialize": {"mu_strategy": "adaptive", "mu_init": 0.01}}
+    steady = PlannerSettings.load(robot="biped", task="steady-state").ladder
+    assert steady.stage_options["initialize"] == {"mu_strategy": "monotone"}
+
+
+def test_shipped_turn_section_starts_monotone_and_falls_back_adaptive() -> None:
+    from traj_gen.optimize.ladder import Stage
+    from traj_gen.optimize.planner import PlannerSettings
+
+    cfg = PlannerSettings.load(robot="biped", task="turn").ladder
+    stage0 = Stage(0, cfg.eps_start, "initialize")
+    assert cfg.options_for(stage0, final=False, warm_multipliers=False)["mu_strategy"] == \
+        "monotone"
+    assert cfg.fallback_options["initialize"] == {"mu_strategy": "adaptive"}
+    other = PlannerSettings.load(robot="biped", task="deceleration").ladder
+    assert "mu_strategy" not in other.options_for(stage0, final=False, warm_multipliers=False)

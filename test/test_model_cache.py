@@ -13,9 +13,11 @@ REPO = Path(__file__).resolve().parents[1]
 
 def test_biped_from_scratch_then_cached(tmp_path, monkeypatch):
     monkeypatch.setenv("TRAJ_GEN_CACHE", str(tmp_path))
-    t0 = time.perf_counter()
+    # CPU seconds of this process, the derivation's own work: the tests run two at a time
+    # (pytest-xdist), and the other one's solves must not count against the target.
+    t0 = time.process_time()
     fresh = load_robot("biped")
-    t_scratch = time.perf_counter() - t0
+    t_scratch = time.process_time() - t0
     assert not fresh.stats["from_cache"]
     assert t_scratch < 60.0
     files = list(tmp_path.iterdir())
@@ -30,7 +32,7 @@ def test_biped_from_scratch_then_cached(tmp_path, monkeypatch):
     np.testing.assert_array_equal(cached.mass_matrix(q), fresh.mass_matrix(q))
     # the lazily unpickled symbolic model is the same model
     assert cached.symbolic.eom.shape == (10, 1)
-    print(f"\nbiped: from scratch {t_scratch:.2f} s, cached {t_cached * 1000:.1f} ms, "
+    print(f"\nbiped: from scratch {t_scratch:.2f} CPU s, cached {t_cached * 1000:.1f} ms, "
           f"eom count_ops {cached.stats['eom_count_ops']}")
 
 

@@ -41,17 +41,21 @@ class PlannerSettings:
     verify: VerifyTolerances = field(default_factory=VerifyTolerances)
 
     @classmethod
-    def load(cls, overrides: dict[str, Any] | None = None,
-             robot: str | None = None) -> PlannerSettings:
+    def load(cls, overrides: dict[str, Any] | None = None, robot: str | None = None,
+             task: str | None = None) -> PlannerSettings:
         """config/solver.yaml with ``overrides`` over its top-level sections; for ``robot``,
-        its ``robots.<robot>.ladder`` section is merged over the ladder (a setting measured
-        to help one robot and hurt the other lives there, not in the ladder itself)."""
+        its ``robots.<robot>.ladder`` section is merged over the ladder, then for ``task``
+        its ``tasks.<task>.ladder`` (a setting measured to help one robot or task and hurt
+        another lives there, not in the ladder itself)."""
         data = solver_settings()
         data.update(overrides or {})
         ladder = dict(data.get("ladder") or {})
         robots = data.get("robots") or {}
         if robot is not None and robot in robots:
             ladder = merge_settings(ladder, (robots[robot] or {}).get("ladder") or {})
+        tasks = data.get("tasks") or {}
+        if task is not None and task in tasks:
+            ladder = merge_settings(ladder, (tasks[task] or {}).get("ladder") or {})
         seeding = dict(data.get("seeding") or {})
         return cls(ladder=LadderConfig.from_dict(ladder),
                    seeding=str(seeding.get("strategy", "consistent")),
@@ -102,7 +106,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     from traj_gen.optimize.problem_size import problem_size
 
     request.validate()
-    settings = settings or PlannerSettings.load(robot=request.robot)
+    settings = settings or PlannerSettings.load(robot=request.robot, task=request.task)
     cfg = LadderConfig(**{**settings.ladder.__dict__, "final_eps": request.final_eps})
     t_start = time.monotonic()
     deadline = t_start + request.time_limit if request.time_limit > 0 else None

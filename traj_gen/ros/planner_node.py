@@ -245,7 +245,7 @@ class PlannerNode(Node):
 
         def solve(req: Any) -> Trajectory:
             return plan(req, progress=counting, should_stop=stopping,
-                        settings=self.solver_settings(req.robot))
+                        settings=self.solver_settings(req.robot, req.task))
 
         def solve_prerequisite(pre: Any) -> Trajectory:
             solving["label"] = solve_label(pre)
@@ -451,9 +451,9 @@ class PlannerNode(Node):
         return self.run(goal_handle.request.request, progress,
                         lambda: goal_handle.is_cancel_requested)
 
-    def solver_settings(self, robot: str | None = None) -> Any:
-        """PlannerSettings with the solver_overrides_yaml parameter applied, for ``robot``
-        (None = defaults: plan() then loads the robot's own)."""
+    def solver_settings(self, robot: str | None = None, task: str | None = None) -> Any:
+        """PlannerSettings with the solver_overrides_yaml parameter applied, for ``robot`` and
+        ``task`` (None = defaults: plan() then loads the robot's and task's own)."""
         import yaml
 
         from traj_gen.optimize.planner import PlannerSettings
@@ -464,7 +464,7 @@ class PlannerNode(Node):
         overrides = yaml.safe_load(text)
         if not isinstance(overrides, dict):
             raise InvalidRequest("solver_overrides_yaml", "must be a YAML mapping")
-        return PlannerSettings.load(overrides, robot=robot)
+        return PlannerSettings.load(overrides, robot=robot, task=task)
 
     def _stage_count(self, final_eps: float) -> int:
         try:
