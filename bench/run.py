@@ -75,7 +75,7 @@ def git_commit() -> tuple[str, bool]:
 
 
 def machine_info() -> dict[str, Any]:
-    from importlib.metadata import PackageNotFoundError, version
+    from traj_gen.grid import package_versions
 
     cpu = platform.processor() or ""
     try:
@@ -92,12 +92,7 @@ def machine_info() -> dict[str, Any]:
                 mem = round(int(line.split()[1]) / 2**20, 1)
     except OSError:
         pass
-    versions = {}
-    for pkg in PACKAGES:
-        try:
-            versions[pkg] = version(pkg)
-        except PackageNotFoundError:
-            versions[pkg] = None
+    versions = package_versions(PACKAGES)
     return {"nproc": os.cpu_count(), "cpu_model": cpu, "mem_gib": mem,
             "python": platform.python_version(), "platform": platform.platform(),
             "packages": versions, "loadavg_start": _loadavg(),

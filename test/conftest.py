@@ -58,8 +58,7 @@ def pytest_collection_modifyitems(config, items):
             return _FIRST.index(module)
         return len(_FIRST) + 1 + _LAST.index(module) if module in _LAST else len(_FIRST)
 
-    order = {item.nodeid: i for i, item in enumerate(items)}
-    items.sort(key=lambda it: (rank(it), order[it.nodeid]))
+    items.sort(key=rank)  # stable: collection order within a rank
 
 
 def _once_per_run(tmp_path_factory, name, make):

@@ -68,11 +68,22 @@ PRIORITY_PREREQUISITE = 10
 
 # ----- what runs on a worker --------------------------------------------------------------
 
+def package_versions(names: Sequence[str]) -> dict[str, str | None]:
+    """The installed version of each distribution (None where it is not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    versions: dict[str, str | None] = {}
+    for name in names:
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
 def where_solved() -> dict[str, Any]:
     """Host, Dask worker (address, name; empty outside a worker), pid, package versions and
     BLAS thread settings of the process running this call."""
-    from importlib.metadata import PackageNotFoundError, version
-
     worker: dict[str, Any] = {"address": "", "name": ""}
     try:
         from distributed import get_worker
@@ -81,12 +92,7 @@ def where_solved() -> dict[str, Any]:
         worker = {"address": str(w.address), "name": str(w.name)}
     except (ImportError, ValueError):  # not inside a Dask worker (a local run)
         pass
-    versions = {}
-    for name in PROVENANCE_PACKAGES:
-        try:
-            versions[name] = version(name)
-        except PackageNotFoundError:
-            versions[name] = None
+    versions = package_versions(PROVENANCE_PACKAGES)
     return {"host": socket.gethostname(), "worker": worker["address"],
             "worker_name": worker["name"], "pid": os.getpid(),
             "python": platform.python_version(), "versions": versions,
