@@ -30,7 +30,9 @@ key=$(digest "$root/requirements.txt" "$root/constraints.txt")
 if ! fresh pip "$key"; then
   say "installing Python packages (pinned)"
   "$py" -m pip install -q --disable-pip-version-check pip==26.3 setuptools==80.9.0 wheel==0.45.1
-  "$py" -m pip install -q --disable-pip-version-check -r "$root/requirements.txt" -c "$root/constraints.txt"
+  # --no-compile: byte-compiling all 1.3 GB of packages took 41 of the 80 s of this step
+  # (fresh venv, 2026-12-17); Python compiles the modules a program imports on first use.
+  "$py" -m pip install -q --disable-pip-version-check --no-compile -r "$root/requirements.txt" -c "$root/constraints.txt"
   stamp pip "$key"
   rm -f "$stamps/traj_gen_msgs" "$stamps/tf2_msgs" "$stamps/msgs"  # a new ROS wheel set: rebuild the interfaces
 fi
@@ -67,13 +69,17 @@ build_interfaces() {  # name, source folder; skipped while its inputs are unchan
   cmake --install "$build" >> "$build.log" 2>&1 || { tail -50 "$build.log"; exit 1; }
   stamp "$name" "$key"
 }
-build_interfaces traj_gen_msgs "$root/msg_defs"
+# The two packages are independent: built side by side (one's cmake configure runs while the
+# other compiles), each failure still stops the bootstrap.
+build_interfaces traj_gen_msgs "$root/msg_defs" &
+msgs_job=$!
 # tf2_msgs (for /tf) is not among the PyPI wheels: upstream's messages, built only where no
 # tf2_msgs is installed; one built from third_party/ (its package.xml says so) is kept fresh.
 if ! "$py" -c 'import tf2_msgs.msg' 2>/dev/null \
    || grep -qs "built by traj_gen" "$venv/share/tf2_msgs/package.xml"; then
   build_interfaces tf2_msgs "$root/third_party/tf2_msgs"
 fi
+wait "$msgs_job"
 
 # 4. traj_gen itself, editable, with its console entry points.
 key=$(digest "$root/setup.py" "$root/setup.cfg" "$root/package.xml")

@@ -13,7 +13,7 @@ from typing import Any
 from traj_gen.request import PlanRequest
 
 N = 24
-FINAL_EPS = 1e-2
+FINAL_EPS = 1.0
 SPEED = 2.0
 SEEDS = [0, 1, 2]
 

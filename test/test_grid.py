@@ -1,10 +1,13 @@
 """Experiment grids on a real Dask cluster: a ``dask scheduler`` and two ``dask worker``
 processes on 127.0.0.1, started here as subprocesses and stopped here (process groups).
 
-The grid of bench/grid.py (monopod hop N = 14 with two seeds, the biped steady state at
-N = 24 and the 45 deg right turn from its apex, final eps 1e-2) runs while one worker
-process is SIGKILLed in the middle of a hop: the grid still completes, every result is
-there once and passes the verifier again, and both workers' names are on the results.
+The grid of bench/grid.py (monopod hop N = 14 with two seeds, final eps 1e-2; the biped
+steady state at N = 24 and the 45 deg right turn from its apex) runs while one worker
+process is SIGKILLed in the middle of a hop. Here the two biped plans stop after stage 0
+(final eps 1000): the test is about the grid (the turn waits for the gait and starts from
+its apex), and stage 0 alone costs 22 + 46 s against 166 + 171 s to eps 1e-2 (2026-12-17,
+N = 24, seed 0). The grid still completes, every result is there once and passes the
+verifier again (at its own eps), and both workers' names are on the results.
 Run again with ``resume``, nothing is solved. Failed tasks (a time limit passed before the
 first stage) are recorded with their reason, and the turn that needed the failed gait is too.
 The SLURM path is the job script dask-jobqueue writes (there is no SLURM here).
@@ -41,6 +44,16 @@ from traj_gen.runner import request_key  # noqa: E402
 
 BIN = Path(sys.executable).parent
 WORKERS = ("w0", "w1")
+BIPED_EPS = 1000.0  # stage 0 only (module docstring)
+
+
+def grid_under_test() -> list[Any]:
+    """bench/grid.py's small grid, the biped plans cut to stage 0."""
+    exps = small_grid()
+    for exp in exps:
+        if exp.request.robot == "biped":
+            exp.request = replace(exp.request, final_eps=BIPED_EPS)
+    return exps
 
 
 def _free_port() -> int:
@@ -126,7 +139,7 @@ def killed_grid(cluster, tmp_path_factory) -> dict[str, Any]:
     killer.start()
     t0 = time.monotonic()
     try:
-        summary = run_grid(small_grid(), out, cluster["client"], library=out / "library",
+        summary = run_grid(grid_under_test(), out, cluster["client"], library=out / "library",
                            progress=False, poll_s=0.25)
     finally:
         stop.set()
@@ -174,7 +187,7 @@ def test_grid_survives_a_killed_worker_and_every_result_verifies(killed_grid, cl
     steady = Trajectory.load(out / "biped_steady_2ms" / "seed_0.npz")
     turn = Trajectory.load(out / "biped_turn_right45_2ms" / "seed_0.npz")
     apex = turn.request["extras"]["apex"]
-    assert apex["source"] == f"steady-state:{request_key(small_grid()[1].request)}"
+    assert apex["source"] == f"steady-state:{request_key(grid_under_test()[1].request)}"
     assert apex["q"] == pytest.approx(list(steady.q[0]))
     assert not (out / "prerequisites").exists()
     library = json.loads((out / "library" / "index.json").read_text())
@@ -185,7 +198,7 @@ def test_resume_solves_nothing_already_done(killed_grid, cluster):
     out = killed_grid["out"]
     before = {p: p.stat().st_mtime_ns for p in out.glob("*/seed_*.npz")}
     t0 = time.monotonic()
-    summary = run_grid(small_grid(), out, cluster["client"], resume=True, progress=False)
+    summary = run_grid(grid_under_test(), out, cluster["client"], resume=True, progress=False)
     assert summary["tasks"] == 0 and time.monotonic() - t0 < 60
     for exp, index in summary["experiments"].items():
         assert all(r.get("resumed") and r["success"] for r in index["seeds"]), exp
