@@ -39,6 +39,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 import pyomo.environ as pe
 from pyomo.core.expr.visitor import ExpressionReplacementVisitor
+from sweep import add_problem_arguments  # bench/ is on sys.path when run as a script
 
 from traj_gen.optimize.collocation import RADAU_A
 
@@ -278,13 +279,7 @@ def table(path: str) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--table", metavar="JSONL", help="print the table of a results file, stop")
-    ap.add_argument("--robot", default="monopod")
-    ap.add_argument("--task", default="monopod-hop")
-    ap.add_argument("--friction", default="cone")
-    ap.add_argument("--mu", type=float, default=0.2)
-    ap.add_argument("--nodes", type=int, default=50)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--speed", type=float, default=None)
+    add_problem_arguments(ap)
     ap.add_argument("--variant", choices=("full", "substituted"), default="full")
     ap.add_argument("--flat", action="store_true", help="CasadiBackend(templated=False)")
     ap.add_argument("--final-eps", type=float, default=1e-4)

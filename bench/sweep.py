@@ -56,8 +56,8 @@ def _line(s: Any) -> str:
             f"{s.fallback_reason}")
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_problem_arguments(ap: argparse.ArgumentParser) -> None:
+    """The one-plan probes' problem (robot, task, friction, mu, N, seed, speed)."""
     ap.add_argument("--robot", default="monopod")
     ap.add_argument("--task", default="monopod-hop")
     ap.add_argument("--friction", default="cone")
@@ -65,6 +65,11 @@ def main() -> int:
     ap.add_argument("--nodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--speed", type=float, default=None)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_problem_arguments(ap)
     ap.add_argument("--turn-angle", type=float, default=0.0, help="deg (task turn)")
     ap.add_argument("--extras", default="{}", help="task parameters (YAML)")
     ap.add_argument("--ladder", default="{}", help="ladder overrides (YAML)")

@@ -1,7 +1,11 @@
 """Small-N biped solves shared by several test modules (the session fixtures in conftest.py).
 
-N = 24 and final eps = 1e-2 keep each ladder at ~1-3 min on one quiet core (measured
-2026-12-16, seed 0: steady 118 s, turn 177 s); every result must also pass the verifier.
+N = 24 and final eps = 1 (four stages: J_initialize at 1000, J_time at 100 and 10, J_torque
+at 1) keep each ladder at 2-3 min in the suite, two processes on two cores (2026-12-17, seed
+0: steady 127 s, acceleration 185 s, deceleration 169 s, turn 106 s; to eps 1e-2 they took
+166, 262, 251 and 171 s). The tests check the tasks, stitching and the ROS path, which do not
+depend on how far eps is squeezed; the ladder to 1e-2 and 1e-4 is test_optimize_ladder's
+(monopod). Every result must still pass the verifier at its eps.
 conftest.py makes each of them once per test run, whichever pytest-xdist worker needs it
 first.
 """
