@@ -47,7 +47,9 @@ tasks:
       fallback_options:      # monotone's 596 in 104 s; seed 1: > 180 s vs 340 in 57 s. The
         initialize: {mu_strategy: adaptive}  # steady state (146/49 vs 436/203 iterations) and
                              # deceleration (200 vs 390) keep adaptive; acceleration is even
-                             # (408 vs 432). bench/findings.md, fifth session
+                             # (408 vs 432). bench/findings.md, fifth session. N = 100
+                             # (sixth session): adaptive wasted 186/258 s before its monotone
+                             # retry solved (767/1482 it); monotone-first not run to its end
 seeding:
   strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)
   rate_range: 1.0            # |dq| range of the uniform strategy (SI per s)
