@@ -32,6 +32,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -135,15 +136,41 @@ def _plan_preset_as_experiment(data: dict[str, Any], path: Path) -> dict[str, An
 
 def request_key(request: PlanRequest) -> str:
     """Identity of the *problem* a request poses: the fields that shape the NLP plus the
-    task's validated parameters (defaults filled in), not the search fields (seeds...)."""
+    task's validated parameters (defaults filled in), not the search fields (seeds...).
+
+    Options added after results were keyed enter only when set, so the keys of every earlier
+    problem (and the resume and apex links built on them) stay what they were: a task
+    parameter marked ``metadata={"key": "when_set"}`` at its default, and the robot's
+    ``hip_limit`` at "body", are left out.
+    """
     from traj_gen.io.library import trajectory_id
     from traj_gen.tasks import get_task
 
     params = get_task(request.task).params(request)
     data = {k: v for k, v in request.to_dict().items()
             if k not in (*SEARCH_FIELDS, "extras")}
-    data["task_params"] = asdict(params)
+    data["task_params"] = keyed_params(params)
+    hip_limit = robot_hip_limit(request.robot)
+    if hip_limit != "body":
+        data["hip_limit"] = hip_limit
     return trajectory_id(data)
+
+
+def keyed_params(params: Any) -> dict[str, Any]:
+    """asdict(params) without the ``when_set`` fields that are at their default."""
+    values = asdict(params)
+    for f in dataclass_fields(params):
+        if f.metadata.get("key") == "when_set" and values[f.name] == f.default:
+            del values[f.name]
+    return values
+
+
+def robot_hip_limit(robot: str) -> str:
+    """The (3.40) hip reference of a robot's yaml (a parse, no derivation)."""
+    from traj_gen.model.description import load_description
+    from traj_gen.model.robot import resolve_robot_file
+
+    return load_description(resolve_robot_file(robot)).hip_limit
 
 
 # ----- prerequisites ------------------------------------------------------------------------

@@ -17,6 +17,12 @@ body:
 
 hip_link: null                     # no lateral hip link: the leg is at the base point
 
+# (3.40) for the hips (docs/model.md, "The hip limit"): "body" limits the hip flexion
+# sign * (theta_hip - theta) relative to the body axis (our reading, the default today);
+# "absolute" limits the thigh's absolute pitch theta_hip itself, as the thesis prints (3.40).
+# The hips' limit_deg is read in the chosen reference; the knees are relative in both.
+hip_limit: body
+
 legs:
   - name: leg
     lateral_offset: 0.0            # m, along the body's lateral (+y, left) axis

@@ -30,8 +30,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 from numpy.typing import ArrayLike
 
-from traj_gen.model.description import LinkSpec, RobotDescription, load_description
-from traj_gen.model.robot import Robot, resolve_robot_file
+from traj_gen.model.description import JointSpec, LinkSpec, RobotDescription, load_description
+from traj_gen.model.robot import THESIS_PITCH_ZERO, Robot, resolve_robot_file
 
 WORLD_FRAME = "world"
 
@@ -150,6 +150,22 @@ def tree(desc: RobotDescription) -> list[Frame]:
     return frames
 
 
+def urdf_joint_range(d: RobotDescription, joint: JointSpec) -> tuple[float, float]:
+    """The range (rad) of the URDF joint angle child - parent that (3.40) and the bounds allow.
+
+    A relative limit maps directly. An absolute one (``hip_limit: absolute``) does not limit
+    child - parent by itself; with both pitches inside their bounds the widest relative range
+    is [child low - parent high, child high - parent low].
+    """
+    if joint.limit_reference == "absolute":
+        c_lo, c_hi = d.bounds[joint.child_coordinate]
+        p_lo, p_hi = d.bounds[joint.parent_coordinate]
+        a_lo, a_hi = (v + THESIS_PITCH_ZERO for v in joint.limit)  # in our coordinates
+        return max(a_lo, c_lo) - p_hi, min(a_hi, c_hi) - p_lo
+    lo, hi = (joint.flexion_sign * v for v in joint.limit)
+    return min(lo, hi), max(lo, hi)
+
+
 def urdf(d: RobotDescription) -> str:
     """URDF text: cylinder links with their inertias, revolute pitch joints about y.
 
@@ -198,8 +214,7 @@ def urdf(d: RobotDescription) -> str:
         xyz = " ".join(f"{v:.9g}" for v in frame.translation)
         if frame.joint:
             joint = links[frame.name].joint
-            lo, hi = (joint.flexion_sign * v for v in joint.limit)
-            lo, hi = min(lo, hi), max(lo, hi)
+            lo, hi = urdf_joint_range(d, joint)
             lines.append(
                 f'  <joint name={quoteattr(joint.name)} type="revolute">'
                 f"<parent link={quoteattr(frame.parent)}/><child link={quoteattr(frame.name)}/>"

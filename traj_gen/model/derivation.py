@@ -153,6 +153,23 @@ def _heading_jacobian(s: sp.Matrix, q: list, rot_idx: list[int], psi_i: int) -> 
     return sp.Matrix.hstack(*cols)
 
 
+def dynamics_signature(desc: RobotDescription) -> str:
+    """Every field of ``desc`` that derive() reads, as text: what the model cache is keyed on.
+
+    Bounds, joint limits (and their reference), flexion signs, the motor, q_rest and the yaml's
+    comments and layout do not enter the equations of motion, so editing them must not
+    re-derive (a biped derivation costs ~10 s). Names are included: they name the symbols
+    and the generated code's arguments. Keep this in step with derive() and build_links().
+    """
+    legs = tuple(
+        (leg.name, leg.lateral_offset, leg.foot,
+         tuple((ll.link, ll.coordinate, ll.joint.name, ll.joint.parent_coordinate,
+                ll.joint.child_coordinate) for ll in leg.links))
+        for leg in desc.legs)
+    # repr of floats is exact (round-trips), so equal signatures mean equal parameters.
+    return repr((desc.gravity, desc.body, desc.body_base_point, desc.hip_link, legs))
+
+
 def derive(desc: RobotDescription, simplify: bool = True) -> Derivation:
     """Derive (3.21)-(3.26) symbolically. ``simplify`` trigsimps the inertia entries."""
     t0 = time.perf_counter()

@@ -20,6 +20,12 @@ from traj_gen.errors import InvalidRequest
 SCHEMA_VERSION = 1
 BASE_COORDINATES = ("x", "y", "z", "phi", "theta", "psi")
 BODY_PITCH = "theta"
+# What the (3.40) limit of a hip (a joint whose parent is the body) is measured from
+# (docs/model.md, "Joints, torques, signs"): "body" limits the flexion relative to the body
+# axis (our reading, the default); "absolute" limits the thigh's absolute pitch, as (3.40) is
+# printed. The knee row is relative to the thigh in both.
+HIP_LIMIT_REFERENCES = ("body", "absolute")
+DEFAULT_HIP_LIMIT = "body"
 
 
 @dataclass(frozen=True)
@@ -47,8 +53,10 @@ class JointSpec:
     """An actuated pitch joint between two links given by their absolute pitch coordinates.
 
     The joint's relative angle is ``child - parent``; torque tau does virtual work
-    ``tau * d(child - parent)``. The (3.40) limit applies to the flexion
-    ``flexion_sign * (child - parent)`` and is ``limit`` (rad).
+    ``tau * d(child - parent)``. The (3.40) limit ``limit`` (rad) applies, with
+    ``limit_reference`` "parent", to the flexion ``flexion_sign * (child - parent)``; with
+    "absolute", to the child's absolute pitch in the thesis's angle convention (a hip with
+    ``hip_limit: absolute``; robot.py maps it to our coordinates).
     """
 
     name: str
@@ -56,6 +64,7 @@ class JointSpec:
     child_coordinate: str
     flexion_sign: int
     limit: tuple[float, float]  # rad
+    limit_reference: str = "parent"  # "parent" | "absolute"
 
 
 @dataclass(frozen=True)
@@ -91,9 +100,10 @@ class RobotDescription:
     hip_link: LinkSpec | None
     legs: tuple[LegSpec, ...]
     motor: MotorSpec
+    hip_limit: str  # one of HIP_LIMIT_REFERENCES: what the hips' (3.40) limit is measured from
     bounds: dict[str, tuple[float, float]]  # coordinate -> (lower, upper), SI (m, rad)
     q_rest: tuple[float, ...]  # (nq,) SI
-    source_text: str  # the yaml file's exact content (the cache key hashes it)
+    source_text: str  # the yaml file's exact content
     source_path: str
 
     @property
@@ -206,6 +216,11 @@ def parse_description(text: str, source_path: str = "<string>") -> RobotDescript
     if base_point not in ("center", "end"):
         raise _err("body.base_point", f"must be 'center' or 'end', got {base_point!r}")
     hip = None if data.get("hip_link") is None else _link(data["hip_link"], "hip_link")
+    hip_limit = data.get("hip_limit", DEFAULT_HIP_LIMIT)
+    if hip_limit not in HIP_LIMIT_REFERENCES:
+        raise _err("hip_limit", f"must be 'body' (the hip flexion relative to the body axis) "
+                   f"or 'absolute' (the thigh's absolute pitch, (3.40) as printed), "
+                   f"got {hip_limit!r}")
 
     legs_data = data.get("legs")
     if not isinstance(legs_data, list) or not legs_data:
@@ -230,8 +245,12 @@ def parse_description(text: str, source_path: str = "<string>") -> RobotDescript
             if sign not in (1, -1):
                 raise _err(lw, f"flexion_sign must be 1 or -1, got {sign!r}")
             lo, hi = _pair(ld.get("limit_deg"), f"{lw}.limit_deg")
+            # Only a hip (the joint to the body) can be limited absolutely: the thesis's
+            # second row of (3.40) is the knee relative to the thigh.
+            reference = "absolute" if parent == BODY_PITCH and hip_limit == "absolute" \
+                else "parent"
             spec = JointSpec(str(joint), parent, str(coord), int(sign),
-                             (math.radians(lo), math.radians(hi)))
+                             (math.radians(lo), math.radians(hi)), reference)
             links.append(LegLinkSpec(link, str(coord), spec))
             parent = str(coord)
         if not links:
@@ -250,7 +269,7 @@ def parse_description(text: str, source_path: str = "<string>") -> RobotDescript
         name=str(data.get("name") or Path(source_path).stem),
         gravity=_positive(data, "gravity", source_path),
         body=body, body_base_point=base_point, hip_link=hip, legs=tuple(legs), motor=motor,
-        bounds={}, q_rest=(), source_text=text, source_path=source_path,
+        hip_limit=hip_limit, bounds={}, q_rest=(), source_text=text, source_path=source_path,
     )
     coords = partial.coordinates
     names = [lk.name for lk in partial.links] + list(coords) + [j.name for j in partial.joints]

@@ -23,8 +23,13 @@ from numpy.typing import ArrayLike
 from traj_gen.errors import InvalidRequest
 from traj_gen.model import cache
 from traj_gen.model.codegen import bind, generate_sources
-from traj_gen.model.derivation import DERIVATION_VERSION, Derivation, derive
-from traj_gen.model.description import MotorSpec, RobotDescription, load_description
+from traj_gen.model.derivation import (
+    DERIVATION_VERSION,
+    Derivation,
+    derive,
+    dynamics_signature,
+)
+from traj_gen.model.description import JointSpec, MotorSpec, RobotDescription, load_description
 
 _REPO_ROOT = Path(__file__).resolve().parents[2]  # the parent of traj_gen/
 
@@ -65,6 +70,16 @@ class LinkFrame:
     inertia: np.ndarray  # (3,) principal inertias about the COM along the link axes, kg m^2
 
 
+# Our pitch (rad) of a link whose angle is 0 in the thesis's convention, for the absolute hip
+# limit (3.40) as printed: thesis angle = our pitch - THESIS_PITCH_ZERO. It is 0 because our
+# pitch coordinates *are* the thesis's absolute angles (docs/model.md): the same Ry of (3.5)
+# (positive = the lower end of a hanging link swings backward), the same zero, the one under
+# which the thesis's theta_body bound (0, 180 deg) is "upright" and which we already read
+# literally there and in the knee row theta_knee - theta_hip of (3.40). docs/model.md, "The
+# hip limit", gives the derivation and the readings this excludes.
+THESIS_PITCH_ZERO = 0.0
+
+
 class JointLimit(NamedTuple):
     """(3.40): lower <= row @ q <= upper (rad). A tuple (name, row, lower, upper)."""
 
@@ -100,6 +115,7 @@ class Robot:
             self.feet)
         self.total_mass: float = desc.total_mass
         self.g: float = desc.gravity
+        self.hip_limit: str = desc.hip_limit  # what the hips' (3.40) rows are measured from
         self.motor: MotorSpec = desc.motor
         self.bounds: dict[str, tuple[float, float]] = dict(desc.bounds)
         self.q_rest: np.ndarray = np.array(desc.q_rest, dtype=float)
@@ -111,8 +127,7 @@ class Robot:
         for c, jt in enumerate(desc.joints):
             self.B[idx[jt.child_coordinate], c] += 1.0
             self.B[idx[jt.parent_coordinate], c] -= 1.0
-            self.joint_limits.append(JointLimit(jt.name, jt.flexion_sign * self.B[:, c].copy(),
-                                                jt.limit[0], jt.limit[1]))
+            self.joint_limits.append(_joint_limit(jt, self.B[:, c], idx))
         self.joint_relative_rates_matrix = self.B.T.copy()
         self._sources: dict[str, str] = entry["sources"]
         self._symbolic_bytes: bytes = entry["symbolic"]
@@ -222,7 +237,22 @@ class Robot:
         return f"Robot({self.name!r}, nq={self.nq}, joints={self.joints}, feet={self.feet})"
 
 
-def _derive_entry(desc: RobotDescription, yaml_text: str) -> dict:
+def _joint_limit(jt: JointSpec, b_column: np.ndarray, idx: dict[str, int]) -> JointLimit:
+    """(3.40) for one joint as a linear row in q with constant bounds (rad).
+
+    "parent": flexion_sign * (child - parent) in limit (b_column is d(child - parent)/dq).
+    "absolute": the thesis's absolute angle of the child, child - THESIS_PITCH_ZERO, in limit,
+    i.e. the row picks the child's pitch and the bounds move by the zero offset.
+    """
+    if jt.limit_reference == "absolute":
+        row = np.zeros(len(b_column))
+        row[idx[jt.child_coordinate]] = 1.0
+        return JointLimit(jt.name, row, jt.limit[0] + THESIS_PITCH_ZERO,
+                          jt.limit[1] + THESIS_PITCH_ZERO)
+    return JointLimit(jt.name, jt.flexion_sign * b_column.copy(), jt.limit[0], jt.limit[1])
+
+
+def _derive_entry(desc: RobotDescription, signature: str) -> dict:
     t0 = time.perf_counter()
     d = derive(desc)
     t_derive = time.perf_counter() - t0
@@ -241,7 +271,7 @@ def _derive_entry(desc: RobotDescription, yaml_text: str) -> dict:
         "mass_matrix_count_ops": int(sp.count_ops(d.M)),
     }
     stats["total_s"] = time.perf_counter() - t0
-    return {"key": cache.cache_key(yaml_text), "sources": sources, "stats": stats,
+    return {"key": cache.cache_key(signature), "sources": sources, "stats": stats,
             "symbolic": pickle.dumps(d, protocol=pickle.HIGHEST_PROTOCOL), "_derivation": d}
 
 
@@ -252,11 +282,11 @@ def load_robot(name_or_path: str | Path, use_cache: bool = True) -> Robot:
     """
     path = resolve_robot_file(name_or_path)
     desc = load_description(path)
-    text = desc.source_text
-    cpath = cache.cache_path(desc.name, text)
-    entry = cache.load_entry(cpath, text) if use_cache else None
+    signature = dynamics_signature(desc)
+    cpath = cache.cache_path(desc.name, signature)
+    entry = cache.load_entry(cpath, signature) if use_cache else None
     if entry is None:
-        entry = _derive_entry(desc, text)
+        entry = _derive_entry(desc, signature)
         if use_cache:
             cache.store_entry(cpath, {k: v for k, v in entry.items() if not k.startswith("_")})
         entry["stats"] = {**entry["stats"], "from_cache": False}

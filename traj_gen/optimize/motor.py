@@ -11,7 +11,10 @@ Motor model, per actuated joint k, at every collocation point (n, j)
     is stricter. It does not hold between collocation points.
 
 Joint-angle limits (3.40), at every collocation point and at the first sample
-    lower <= row . q <= upper   [rad], rows from the model layer (relative flexion angles).
+    lower <= row . q <= upper   [rad], rows from the model layer (Robot.joint_limits): the
+    relative flexion angles, except the hips' absolute pitch with ``hip_limit: absolute`` in
+    the robot yaml (the thesis's (3.40) as printed; docs/model.md, "The hip limit"). The
+    verifier checks the same rows.
 """
 
 from __future__ import annotations

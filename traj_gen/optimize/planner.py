@@ -149,6 +149,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                 break
             continue
         req = {**request.to_dict(), "seed_used": seed, "horizon": problem.spec.horizon,
+               "hip_limit": problem.robot.hip_limit,
                "seeding": settings.seeding, "task_params": params.__dict__,
                "fallbacks": result.fallbacks, "elapsed_s": time.monotonic() - t_start,
                "timings": timings}

@@ -14,6 +14,9 @@ Checks (units; tolerances from config/solver.yaml ``verify``, defaults below):
     friction       the friction model's own products (times BW) <= eps  [N*m/s]
     motor          |tau/tau_max + omega/omega_max| <= 1 at colloc. pts  [-]
     bounds         q within bounds, (3.40) joint limits, |grf| <= 10 BW  [SI]
+                   (the robot's own rows, so the hip limit's reference is the robot yaml's;
+                   a trajectory that records another ``hip_limit`` fails
+                   ``hip_limit_reference``: it was solved under a different (3.40))
 Products are compared with ``eps * (1 + compl_rtol) + compl_atol`` (the solver's own
 tolerance means a product can exceed eps by ~1e-6 relative).
 """
@@ -158,6 +161,11 @@ def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: floa
     gb = max(float(np.max(np.abs(grf_bw))) - GRF_BOUND_BW, float(np.max(-grf_bw[..., 2])),
              float(np.max(np.abs(traj.tau))) / robot.motor.stall_torque - 1.0, 0.0)
     _check(report, "bounds", max(qv, jl, gb), tol.bounds)
+    solved_with = (traj.request or {}).get("hip_limit")
+    report["hip_limit"] = robot.hip_limit
+    if solved_with is not None and solved_with != robot.hip_limit:
+        _check(report, "hip_limit_reference", 1.0, 0.0, units="1 = mismatch",
+               solved_with=solved_with, robot=robot.hip_limit)
 
     report["passed"] = all(c["passed"] for c in report["checks"].values())
     report["failed"] = [k for k, c in report["checks"].items() if not c["passed"]]
