@@ -6,7 +6,9 @@ For each folder (written by traj_gen/runner.py: results.json + seed_<k>.npz) it 
     * the Table 6.1 / 6.2 statistics over the *successful* seeds: mean and variance (ms^2)
       and standard deviation (ms) of the trajectory, air, contact and slip durations, the
       contact and slip shares and, for turns, the system-heading overshoot and undershoot;
-      steady states add average speed, gait class and the periodicity gaps;
+      steady states add average speed, gait class, the periodicity gaps and the load each
+      foot carries in its Figure 5.2 window (a column of the seed table, rows of the
+      statistics and the two-footed verdict: traj_gen.analysis.foot_load);
     * the thesis's own numbers for the same experiment (config/thesis_reference.yaml);
     * the figures of the optimum (traj_gen.analysis.plots.plot_all) next to the markdown.
 All metrics come from traj_gen.analysis.summarize (definitions and thresholds:
@@ -90,9 +92,23 @@ def _seed_wall(index: dict[str, Any]) -> float:
     return float(sum(r.get("wall_time_s") or 0.0 for r in index["seeds"]))
 
 
-def _seed_table(index: dict[str, Any]) -> list[str]:
-    lines = ["| seed | success | objective | duration [ms] | stages | iterations | wall [s] |"
-             " note |", "|---|---|---|---|---|---|---|---|"]
+def _foot_load_cell(summary: dict[str, Any] | None) -> str:
+    """'left / right' window loads in % of m g T, '-' without them (failed seed)."""
+    if not summary or "foot_load" not in summary:
+        return "-"
+    feet = summary["foot_load"]["feet"]
+    return " / ".join(_fmt(100 * feet[f]["share"], 1) for f in sorted(feet))
+
+
+def _seed_table(index: dict[str, Any], sums: dict[int, dict] | None = None) -> list[str]:
+    sums = sums or {}
+    loads = any("foot_load" in s for s in sums.values())
+    head = "| seed | success | objective | duration [ms] | stages | iterations | wall [s] |"
+    rule = "|---|---|---|---|---|---|---|"
+    if loads:  # steady state: what each foot carries inside its own window
+        head += " foot loads left / right [% m g T] |"
+        rule += "---|"
+    lines = [head + " note |", rule + "---|"]
     for r in index["seeds"]:
         stages = r.get("stages") or []
         iters = sum(int(s.get("iterations", 0)) for s in stages)
@@ -102,9 +118,11 @@ def _seed_table(index: dict[str, Any]) -> list[str]:
         if not r.get("success"):
             note = (r.get("message") or ", ".join(r.get("failed_checks") or []))[:120]
             note = note.replace("|", "/")
+        load = f" {_foot_load_cell(sums.get(r['seed']))} |" if loads else ""
         lines.append(f"| {r['seed']} | {'yes' if r.get('success') else 'no'} | "
                      f"{_fmt(r.get('objective'), 4)} | {_fmt(1e3 * r['duration_s']) if r.get('duration_s') else '-'} | "  # noqa: E501
-                     f"{len(stages)} | {iters} | {_fmt(r.get('wall_time_s'), 1)} | {note} |")
+                     f"{len(stages)} | {iters} | {_fmt(r.get('wall_time_s'), 1)} |{load} "
+                     f"{note} |")
     return lines
 
 
@@ -136,6 +154,15 @@ def _stats_table(sums: dict[int, dict], ref: dict[str, Any], is_turn: bool) -> l
     mean, _, std = _stats([100 * s["slip_share_of_contact"] for s in sums.values()])
     lines.append(f"| slip share [% of contact] | {_fmt(mean)} | | {_fmt(std)} | "
                  f"{_fmt(ref.get('slip_share_of_contact_pct'))} | |")
+    loaded = [s["foot_load"] for s in sums.values() if "foot_load" in s]
+    if loaded:
+        for foot in sorted(loaded[0]["feet"]):
+            mean, _, std = _stats([100 * fl["feet"][foot]["share"] for fl in loaded])
+            lines.append(f"| {foot.replace('_', ' ')} load in its window [% of m g T] | "
+                         f"{_fmt(mean)} | | {_fmt(std)} | - | |")
+        two = sum(bool(fl["two_footed"]) for fl in loaded)
+        lines.append(f"| two-footed seeds (each foot >= {_fmt(100 * loaded[0]['min_share'], 0)}"
+                     f" % of m g T) | {two} of {len(loaded)} | | | - | |")
     if is_turn:
         for which, key, tref in (("system", "overshoot_deg", "overshoot_deg"),
                                  ("system", "undershoot_deg", "undershoot_deg")):
@@ -155,6 +182,17 @@ def _optimum_lines(best: dict[str, Any]) -> list[str]:
         p = best["periodicity"]
         lines.append(f"Periodicity (5.1): q gap {p['q_gap']:.1e} ({p['worst_q']}), dq gap "
                      f"{p['dq_gap']:.1e} ({p['worst_dq']}), phase closure {p['closure']:.1e}.")
+    if "foot_load" in best:
+        fl = best["foot_load"]
+        parts = ", ".join(f"{f.replace('_', ' ')} {100 * v['share']:.1f} % "
+                          f"({v['impulse_Ns']:.2f} N s)" for f, v in sorted(fl["feet"].items()))
+        verdict = ("both feet carry the gait" if fl["two_footed"] else
+                   "**one foot carries the gait**")
+        imposed = (f"; imposed minimum {100 * fl['imposed_share']:.0f} % per foot"
+                   if fl.get("imposed_share") else "; no minimum imposed (the thesis)")
+        lines.append(f"Foot loads in their Figure 5.2 windows, of m g T = "
+                     f"{fl['weight_impulse_Ns']:.2f} N s: {parts}; {verdict} (two-footed: "
+                     f"each >= {100 * fl['min_share']:.0f} %){imposed}.")
     if "turn_system" in best:
         t, pth = best["turn_system"], best["turn_path"]
         lines.append(f"Turn: system heading {t['initial_deg']:.2f} -> {t['final_deg']:.2f} deg "
@@ -162,6 +200,12 @@ def _optimum_lines(best: dict[str, Any]) -> list[str]:
                      f"{t['undershoot_deg']:.2f}); path heading overshoot "
                      f"{pth['overshoot_deg']:.2f} deg, undershoot {pth['undershoot_deg']:.2f}.")
     return lines
+
+
+def _min_impulse_note(req: dict[str, Any]) -> str:
+    """The steady state's minimum foot impulse, when the request set one (not the thesis)."""
+    share = (req.get("extras") or {}).get("min_foot_impulse_share")
+    return f", min foot impulse {100 * float(share):.0f} % of m g T per window" if share else ""
 
 
 def experiment_section(folder: str | Path, out_md: Path, robot: Any, plots: bool,
@@ -177,7 +221,8 @@ def experiment_section(folder: str | Path, out_md: Path, robot: Any, plots: bool
              f"Task `{req['task']}`, v = {req.get('target_speed')} m/s, turn "
              f"{req.get('turn_angle', 0)} deg, N = {req['nodes']}, T = "
              f"{(req.get('extras') or {}).get('horizon', '-')} s, {req['friction']} mu = "
-             f"{req['mu']}, final eps = {req['final_eps']:g}; preset `{index.get('preset')}`; "
+             f"{req['mu']}, final eps = {req['final_eps']:g}"
+             + _min_impulse_note(req) + f"; preset `{index.get('preset')}`; "
              f"thesis {(index.get('thesis') or {}).get('section', '-')}.", "",
              f"**{index['success_count']} of {index['seed_count']} seeds succeeded** "
              f"(ladder to final eps and independent verification). Sum of the seeds' solve "
@@ -192,7 +237,7 @@ def experiment_section(folder: str | Path, out_md: Path, robot: Any, plots: bool
         lines.append(f"Prerequisite {p['task']} (apex state): seed {p.get('seed_used')}, "
                      f"resolved in {p['resolve_time_s']:.0f} s"
                      + (f" (its solve took {solve:.0f} s)" if solve else "") + ".")
-    lines += ["", *_seed_table(index), "", *_stage_table(index), ""]
+    lines += ["", *_seed_table(index, sums), "", *_stage_table(index), ""]
     if sums:
         lines += [f"Statistics over the {len(sums)} successful seeds (population variance):",
                   "", *_stats_table(sums, ref, is_turn), ""]

@@ -2,8 +2,9 @@
 
 Always: durations and shares of contact, flight and slip (per foot and for the robot), gait
 class, speeds, Froude number, acceleration rates, and the solver's own contact/slip flags for
-comparison. Depending on the task: heading overshoot/undershoot (turns), periodicity (steady
-state), the sliding-mass fit (stitched long-horizon trajectories).
+comparison. Depending on the task: heading overshoot/undershoot (turns), periodicity and the
+feet's loads in their Figure 5.2 windows (steady state), the sliding-mass fit (stitched
+long-horizon trajectories).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from traj_gen.analysis import contact, gait, speed, turning
+from traj_gen.analysis import contact, foot_load, gait, speed, turning
 from traj_gen.analysis import intervals as iv
 from traj_gen.analysis.kinematics import body_weight, gravity, leg_length
 
@@ -29,6 +30,8 @@ def _sections(traj: Any) -> set[str]:
         found.add("turn")
     if "steady" in task:
         found.add("periodicity")
+        if foot_load.has_foot_windows(traj):
+            found.add("foot_load")
     if task == "stitched" or "long" in task:
         found.add("sliding_mass")
     return found
@@ -42,8 +45,8 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
               sections: Collection[str] | None = None) -> dict[str, Any]:
     """Headline numbers (SI: s, m, m/s, m/s^2, rad; *_deg keys in degrees; shares in [0, 1]).
 
-    ``sections`` forces the optional parts ("turn", "periodicity", "sliding_mass"); by
-    default they are chosen from the task name and the heading change.
+    ``sections`` forces the optional parts ("turn", "periodicity", "foot_load",
+    "sliding_mass"); by default they are chosen from the task name and the heading change.
     """
     chosen = set(sections) if sections is not None else _sections(traj)
     phases = contact.trajectory_phases(traj, robot, contact_height=contact_height,
@@ -99,6 +102,10 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
         p = gait.periodicity(traj.q, traj.dq, traj.coordinates)
         out["periodicity"] = {"q_gap": p.q_gap, "dq_gap": p.dq_gap, "worst_q": p.worst_q,
                               "worst_dq": p.worst_dq, "closure": p.closure}
+    if "foot_load" in chosen:
+        out["foot_load"] = foot_load.foot_load_summary(traj, robot)
+        extras = (traj.request or {}).get("extras") or {}
+        out["foot_load"]["imposed_share"] = float(extras.get("min_foot_impulse_share", 0.0))
     if "sliding_mass" in chosen:
         out["sliding_mass"] = speed.fit_sliding_mass(traj.t, v).as_dict()
     return out

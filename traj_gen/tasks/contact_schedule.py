@@ -16,11 +16,17 @@ nodes (while the left one is the stance leg), the left foot on the second half. 
 writes rho >= 0.05 for n in (1, N/2) and (N/2, N), open intervals of 1-based nodes; here it is
 imposed at every collocation point of nodes 1..N/2-1 (right) and N/2+1..N-1 (left), so the
 first node stays free for the start state and the mid node for the hand-over.
+
+The load each foot carries in its window (its vertical impulse, as a share of m g T) is
+``window_load_shares``; ``each_foot_carries`` is the two-footed check the tests and the report
+use.
 """
 
 from __future__ import annotations
 
 from typing import Any
+
+from traj_gen.optimize.impulse import impulse_shares
 
 LEFT, RIGHT = "left_foot", "right_foot"
 # Figure 5.2 in sixths of the period: the window where each foot may touch down.
@@ -64,3 +70,15 @@ def add_swing_height(problem: Any, height: float) -> None:
     # Enforces: a real swing (and so a flight phase) instead of grazing the ground (5.2.1).
     problem.add_constraint("swing_height", index=keys,
                            rule=lambda m, n, j, f: problem.foot_position(n, j, f)[2] >= height)
+
+
+def window_load_shares(traj: Any, body_weight: float) -> dict[str, float]:
+    """{foot: vertical impulse inside its Figure 5.2 window / (m g T)} of a steady-state
+    Trajectory (body_weight = m g in N, T its duration)."""
+    return impulse_shares(traj, body_weight, contact_windows(traj.n_nodes))
+
+
+def each_foot_carries(traj: Any, body_weight: float, min_share: float,
+                      tol: float = 1e-6) -> bool:
+    """Does every foot carry at least ``min_share`` of m g T inside its own window?"""
+    return all(s >= min_share - tol for s in window_load_shares(traj, body_weight).values())
