@@ -157,7 +157,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
         traj.extras.update(stage_history(history))
         report = verify_trajectory(traj, problem.robot, friction=request.friction,
                                    mu=request.mu, eps=cfg.final_eps,
-                                   horizon=problem.spec.horizon, tolerances=settings.verify)
+                                   horizon=problem.spec.horizon, tolerances=settings.verify,
+                                   impulse_floors=problem.impulse_floors)
         add_task_checks(report, task.check(traj, params, problem.bw, cfg.final_eps))
         traj.verification = report
         lap("extract_verify_s")

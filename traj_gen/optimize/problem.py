@@ -35,6 +35,7 @@ from traj_gen.optimize.motor import add_joint_limits, add_motor_model
 
 if TYPE_CHECKING:
     from traj_gen.model.robot import Robot
+    from traj_gen.optimize.impulse import ImpulseFloor
 
 GRF_BOUND_BW = 10.0  # 3.2.7: |lambda| < 10 m g
 SLACK_BOUND = 1000.0  # 3.2.7: complementarity slacks in (0, 1000)
@@ -83,6 +84,8 @@ class Problem:
         self._fns = self.robot.functions("pyomo")
         self._foot_pos_cache: dict[tuple[int, int], list] = {}
         self._foot_vel_cache: dict[tuple[int, int], list] = {}
+        # Minimum window impulses a task imposed (impulse.py); the verifier checks the same.
+        self.impulse_floors: tuple[ImpulseFloor, ...] = ()
         self._build()
 
     # ----- construction -------------------------------------------------------------------

@@ -17,12 +17,15 @@ Checks (units; tolerances from config/solver.yaml ``verify``, defaults below):
                    (the robot's own rows, so the hip limit's reference is the robot yaml's;
                    a trajectory that records another ``hip_limit`` fails
                    ``hip_limit_reference``: it was solved under a different (3.40))
+    min_foot_impulse  the problem's impulse floors (impulse.py), when it has any:
+                   share - sum_W lambda_z h / (m g T) <= tol            [-]
 Products are compared with ``eps * (1 + compl_rtol) + compl_atol`` (the solver's own
 tolerance means a product can exceed eps by ~1e-6 relative).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -30,6 +33,7 @@ import numpy as np
 
 from traj_gen.optimize.collocation import H_MAX, H_MIN, RADAU_A, RADAU_C
 from traj_gen.optimize.friction import get_friction_model
+from traj_gen.optimize.impulse import ImpulseFloor, floor_violation
 from traj_gen.trajectory import COLLOCATION_POINTS, Trajectory
 
 if TYPE_CHECKING:
@@ -50,6 +54,7 @@ class VerifyTolerances:
     foot_height: float = 1e-6  # m
     motor: float = 1e-6  # dimensionless
     bounds: float = 1e-6  # SI
+    impulse: float = 1e-6  # share of m g T (the solver's 1e-6 row tolerance / N is below it)
 
     @classmethod
     def from_dict(cls, data: dict[str, float] | None) -> VerifyTolerances:
@@ -64,8 +69,13 @@ def _check(report: dict, name: str, value: float, tol: float, **info: Any) -> No
 
 def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: float, eps: float,
                       horizon: float | None = None,
-                      tolerances: VerifyTolerances | None = None) -> dict[str, Any]:
-    """Return {"passed": bool, "eps": eps, "checks": {name: {max, tol, passed}}}."""
+                      tolerances: VerifyTolerances | None = None,
+                      impulse_floors: Sequence[ImpulseFloor] = ()) -> dict[str, Any]:
+    """Return {"passed": bool, "eps": eps, "checks": {name: {max, tol, passed}}}.
+
+    ``impulse_floors``: the minimum window impulses the problem imposed (Problem.impulse_floors);
+    none, no check.
+    """
     tol = tolerances or VerifyTolerances()
     fns = robot.functions("numpy")
     bw = robot.total_mass * robot.g
@@ -161,6 +171,10 @@ def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: floa
     gb = max(float(np.max(np.abs(grf_bw))) - GRF_BOUND_BW, float(np.max(-grf_bw[..., 2])),
              float(np.max(np.abs(traj.tau))) / robot.motor.stall_torque - 1.0, 0.0)
     _check(report, "bounds", max(qv, jl, gb), tol.bounds)
+    if impulse_floors:
+        _check(report, "min_foot_impulse", floor_violation(traj, bw, impulse_floors),
+               tol.impulse, units="share of m*g*T",
+               floors=[[f.foot, f.first, f.last, f.share] for f in impulse_floors])
     solved_with = (traj.request or {}).get("hip_limit")
     report["hip_limit"] = robot.hip_limit
     if solved_with is not None and solved_with != robot.hip_limit:

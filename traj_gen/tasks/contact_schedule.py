@@ -19,18 +19,21 @@ first node stays free for the start state and the mid node for the hand-over.
 
 The load each foot carries in its window (its vertical impulse, as a share of m g T) is
 ``window_load_shares``; ``each_foot_carries`` is the two-footed check the tests and the report
-use.
+use, and ``window_floors`` the optional minimum of the steady-state task (optimize/impulse.py).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from traj_gen.optimize.impulse import impulse_shares
+from traj_gen.optimize.impulse import ImpulseFloor, impulse_shares
 
 LEFT, RIGHT = "left_foot", "right_foot"
 # Figure 5.2 in sixths of the period: the window where each foot may touch down.
 WINDOWS_SIXTHS = {LEFT: (1, 2), RIGHT: (4, 5)}
+# A periodic gait's feet share its weight impulse m g T (the shares sum to about 1), so both
+# feet cannot each carry more than half of it.
+MAX_FOOT_IMPULSE_SHARE = 0.5
 
 
 def contact_windows(n_nodes: int) -> dict[str, tuple[int, int]]:
@@ -70,6 +73,12 @@ def add_swing_height(problem: Any, height: float) -> None:
     # Enforces: a real swing (and so a flight phase) instead of grazing the ground (5.2.1).
     problem.add_constraint("swing_height", index=keys,
                            rule=lambda m, n, j, f: problem.foot_position(n, j, f)[2] >= height)
+
+
+def window_floors(n_nodes: int, share: float) -> tuple[ImpulseFloor, ...]:
+    """Each foot's impulse over its Figure 5.2 window >= share * m g T, as impulse floors."""
+    return tuple(ImpulseFloor(foot, first, last, float(share))
+                 for foot, (first, last) in contact_windows(n_nodes).items())
 
 
 def window_load_shares(traj: Any, body_weight: float) -> dict[str, float]:

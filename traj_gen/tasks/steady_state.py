@@ -9,6 +9,10 @@ Thesis conditions (node indices 0-based here):
     right foot on [4N/6, 5N/6), lambda_z <= eps (N) elsewhere (contact_schedule.py);
     (5.2) the swing foot >= 5 cm above the ground (switch off with swing_height = 0, as for
     the walking gaits of Figure 5.4's right column).
+Not in the thesis, off by default: ``extras.min_foot_impulse_share`` = s > 0 makes each foot
+carry a vertical impulse of at least s * m g T inside its Figure 5.2 window
+(optimize/impulse.py), because the thesis's conditions also admit a hop on one foot
+(docs/tasks.md); the verifier checks it when it is on.
 Defaults: T = 1.0 s; N = 100 (150 at 4 m/s) comes from the preset, not from here.
 The apex state of this gait (its first sample) is what acceleration, deceleration and turn
 start from or end in (traj_gen/tasks/apex.py).
@@ -16,18 +20,21 @@ start from or end in (traj_gen/tasks/apex.py).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from traj_gen.errors import InvalidRequest
+from traj_gen.optimize.impulse import add_min_window_impulse
 from traj_gen.tasks.apex import check_range, speed_of, task_extras
 from traj_gen.tasks.contact_schedule import (
+    MAX_FOOT_IMPULSE_SHARE,
     add_contact_schedule,
     add_swing_height,
     contact_windows,
     swing_nodes,
+    window_floors,
 )
 
 
@@ -37,6 +44,9 @@ class SteadyStateParams:
     horizon: float = 1.0  # s, T of (3.32)
     swing_height: float = 0.05  # m, (5.2); 0 switches it off
     x_max: float | None = None  # m, upper bound of x (None: the robot's, 2 m)
+    # Share of m g T each foot must carry inside its window; 0 = off (the thesis). Keyed only
+    # when set (runner.request_key), so the problems solved before it keep their keys.
+    min_foot_impulse_share: float = field(default=0.0, metadata={"key": "when_set"})
 
     def validate(self) -> SteadyStateParams:
         check_range("target_speed", self.speed, 0.0, 10.0, "m/s")
@@ -44,10 +54,12 @@ class SteadyStateParams:
         check_range("swing_height", self.swing_height, 0.0, 0.3, "m")
         if self.x_max is not None:
             check_range("x_max", self.x_max, 0.1, 50.0, "m")
+        check_range("extras.min_foot_impulse_share", self.min_foot_impulse_share, 0.0,
+                    MAX_FOOT_IMPULSE_SHARE, "(share of m*g*T per foot; 0 = off)")
         return self
 
 
-_EXTRA_KEYS = ("horizon", "swing_height", "x_max")
+_EXTRA_KEYS = ("horizon", "swing_height", "x_max", "min_foot_impulse_share")
 
 
 class SteadyState:
@@ -96,6 +108,9 @@ class SteadyState:
         add_contact_schedule(problem)
         if params.swing_height > 0:
             add_swing_height(problem, params.swing_height)
+        if params.min_foot_impulse_share > 0:
+            add_min_window_impulse(problem, window_floors(problem.N,
+                                                          params.min_foot_impulse_share))
 
     def check(self, traj: Any, params: SteadyStateParams, body_weight: float,
               eps: float) -> dict[str, tuple[float, float]]:
