@@ -1,4 +1,4 @@
-"""Derivation cache: timing targets, keying on file content, atomic files, a user robot."""
+"""Derivation cache: timing targets, keying on the dynamics, atomic files, a user robot."""
 
 import time
 from pathlib import Path
@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from traj_gen.model import cache, load_robot
+from traj_gen.model.derivation import dynamics_signature
+from traj_gen.model.description import load_description
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -46,11 +48,12 @@ def test_key_follows_content_not_name(tmp_path, monkeypatch):
 
 def test_corrupt_entry_is_rederived(tmp_path, monkeypatch):
     monkeypatch.setenv("TRAJ_GEN_CACHE", str(tmp_path))
-    text = (REPO / "config/robots/monopod.yaml").read_text()
-    path = cache.cache_path("monopod", text)
+    signature = dynamics_signature(load_description(REPO / "config/robots/monopod.yaml"))
+    path = cache.cache_path("monopod", signature)  # the very entry load_robot reads
     path.write_bytes(b"not a pickle")
     rob = load_robot("monopod")
     assert not rob.stats["from_cache"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # rewritten in place
     assert load_robot("monopod").stats["from_cache"]
 
 

@@ -21,7 +21,7 @@ SCHEMA_VERSION = 1
 BASE_COORDINATES = ("x", "y", "z", "phi", "theta", "psi")
 BODY_PITCH = "theta"
 # What the (3.40) limit of a hip (a joint whose parent is the body) is measured from
-# (docs/model.md, "Joints, torques, signs"): "body" limits the flexion relative to the body
+# (docs/model.md, "The hip limit"): "body" limits the flexion relative to the body
 # axis (our reading, the default); "absolute" limits the thigh's absolute pitch, as (3.40) is
 # printed. The knee row is relative to the thigh in both.
 HIP_LIMIT_REFERENCES = ("body", "absolute")
