@@ -30,9 +30,10 @@ key=$(digest "$root/requirements.txt" "$root/constraints.txt")
 if ! fresh pip "$key"; then
   say "installing Python packages (pinned)"
   "$py" -m pip install -q --disable-pip-version-check pip==26.3 setuptools==80.9.0 wheel==0.45.1
-  # --no-compile: byte-compiling all 1.3 GB of packages took 41 of the 80 s of this step
-  # (fresh venv, 2026-12-17); Python compiles the modules a program imports on first use.
-  "$py" -m pip install -q --disable-pip-version-check --no-compile -r "$root/requirements.txt" -c "$root/constraints.txt"
+  # Byte-compiling takes 41 of this step's 80 s, but keep it: where PYTHONDONTWRITEBYTECODE
+  # is set (this machine) nothing compiles later, and without .pyc every test process pays
+  # for its imports again (measured: pytest 695 -> 924 s with --no-compile, 2026-12-16).
+  "$py" -m pip install -q --disable-pip-version-check -r "$root/requirements.txt" -c "$root/constraints.txt"
   stamp pip "$key"
   rm -f "$stamps/traj_gen_msgs" "$stamps/tf2_msgs" "$stamps/msgs"  # a new ROS wheel set: rebuild the interfaces
 fi
