@@ -32,7 +32,8 @@ if ! fresh pip "$key"; then
   "$py" -m pip install -q --disable-pip-version-check pip==26.3 setuptools==80.9.0 wheel==0.45.1
   # Byte-compiling takes 41 of this step's 80 s, but keep it: where PYTHONDONTWRITEBYTECODE
   # is set (this machine) nothing compiles later, and without .pyc every test process pays
-  # for its imports again (measured: pytest 695 -> 924 s with --no-compile, 2026-12-16).
+  # for its imports again (2026-12-16: a fresh clone installed with --no-compile ran pytest
+  # in 924 s; the same suite with compiled packages took 695 s).
   "$py" -m pip install -q --disable-pip-version-check -r "$root/requirements.txt" -c "$root/constraints.txt"
   stamp pip "$key"
   rm -f "$stamps/traj_gen_msgs" "$stamps/tf2_msgs" "$stamps/msgs"  # a new ROS wheel set: rebuild the interfaces
