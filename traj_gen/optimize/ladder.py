@@ -162,6 +162,8 @@ class LadderResult:
     success: bool
     message: str = ""
     fallbacks: int = 0
+    # The last successful stage's primal-dual point: where a further stage would start.
+    warm: WarmStart | None = None
 
 
 def stage_ok(status: str, violation: float, final: bool, cfg: LadderConfig) -> bool:
@@ -288,7 +290,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             return LadderResult(stats, False, msg, fallbacks)
         warm = res.warm
         t_max = problem.duration()
-    return LadderResult(stats, True, "", fallbacks)
+    return LadderResult(stats, True, "", fallbacks, warm)
 
 
 class _PaceGuard:
