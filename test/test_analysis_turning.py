@@ -87,3 +87,44 @@ def test_requested_right_turn_is_psi_decreasing():
     assert np.rad2deg(m.final) == pytest.approx(-45.0)
     assert np.rad2deg(m.turn_angle) == pytest.approx(45.0)
     assert m.overshoot == pytest.approx(0.0, abs=1e-9)
+
+
+def test_heading_figure_draws_the_tables_numbers():
+    """The heading figure marks the summary's final heading, overshoot and undershoot (the
+    report's table), at their places: a right turn to -45 deg that first swings 35 deg left
+    and overshoots by 5 deg. (A figure drawn before the right-turn sign was fixed put the
+    final heading at +45 deg and labelled a 49.7 deg "undershoot" that the table gave as
+    34.6 deg.)"""
+    from test_stitch import segment
+
+    from traj_gen.analysis import summarize
+    from traj_gen.analysis.plots import heading_figure
+    from traj_gen.model import load_robot
+
+    traj = segment("turn", 40, 2.0, turn=D(-45.0))
+    ipsi = traj.coordinates.index("psi")
+    traj.q[:, ipsi] = piecewise(traj.t, [0, 0.2, 0.5, 0.65, 0.8],
+                                [0, 35, -50, -45, -45])
+    traj.request = {"turn_angle": 45.0}
+    table = summarize(traj, load_robot("monopod"))["turn_system"]
+    assert table["final_deg"] == pytest.approx(-45.0)
+    assert table["overshoot_deg"] == pytest.approx(5.0, abs=0.05)
+    assert table["undershoot_deg"] == pytest.approx(35.0, abs=0.05)
+
+    ax = heading_figure(traj).axes[0]
+
+    def line(label: str):
+        return next(li for li in ax.get_lines() if li.get_label().startswith(label))
+
+    final = line("final heading")
+    assert np.allclose(final.get_ydata(), table["final_deg"])
+    assert f"{table['final_deg']:.1f} deg" in final.get_label()
+    over = line("overshoot")
+    assert f"{table['overshoot_deg']:.1f} deg" in over.get_label()
+    assert over.get_ydata()[0] == pytest.approx(table["final_deg"] - table["overshoot_deg"])
+    assert over.get_xdata()[0] == pytest.approx(table["overshoot_time"])
+    under = line("initial undershoot")
+    assert f"{table['undershoot_deg']:.1f} deg" in under.get_label()
+    # The wrong-way swing of a right turn is to the left: psi above its start.
+    assert under.get_ydata()[0] == pytest.approx(table["initial_deg"] + table["undershoot_deg"])
+    assert under.get_xdata()[0] == pytest.approx(table["undershoot_time"])

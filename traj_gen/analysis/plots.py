@@ -101,16 +101,18 @@ def plot_effective_friction(traj: Any, robot: Any, path: str | Path, mu: float |
     return _save(fig, path)
 
 
-def plot_heading(traj: Any, path: str | Path) -> Path:
+def heading_figure(traj: Any) -> Figure:
     """System heading psi and path heading atan2(dy, dx) (deg) vs time, with the turn's
-    final value, overshoot and initial undershoot (turning.py) marked."""
+    final value, overshoot and initial undershoot marked: turning.trajectory_turn's, the
+    numbers of the summary and the report's table, so the figure cannot disagree with them."""
     system, path_h = turning.trajectory_headings(traj)
     metrics = turning.trajectory_turn(traj)
     fig = _figure(8.0, 3.5)
     ax = fig.add_subplot()
     ax.plot(traj.t, np.rad2deg(system), label=r"system heading $\psi$")
     ax.plot(traj.t, np.rad2deg(path_h), ls="--", label="path heading atan2(dy, dx)")
-    ax.axhline(np.rad2deg(metrics.final), color="k", ls=":", lw=1, label="final heading")
+    ax.axhline(np.rad2deg(metrics.final), color="k", ls=":", lw=1,
+               label=f"final heading {np.rad2deg(metrics.final):.1f} deg")
     if metrics.overshoot > 0:
         peak = metrics.final + metrics.direction * metrics.overshoot
         ax.plot(metrics.overshoot_time, np.rad2deg(peak), "v", color="C3",
@@ -122,7 +124,12 @@ def plot_heading(traj: Any, path: str | Path) -> Path:
     ax.set_xlabel("time [s]")
     ax.set_ylabel("heading [deg]")
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return fig
+
+
+def plot_heading(traj: Any, path: str | Path) -> Path:
+    """heading_figure, written to ``path``."""
+    return _save(heading_figure(traj), path)
 
 
 def plot_speed(traj: Any, path: str | Path, *, fit: bool = True,
