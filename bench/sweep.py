@@ -79,6 +79,7 @@ def main() -> int:
     ap.add_argument("--final-eps", type=float, default=1e-4)
     ap.add_argument("--stage-limit", type=float, default=None, help="s per stage")
     ap.add_argument("--tag", default="")
+    ap.add_argument("--save", default=None, help="write the verified trajectory here (.npz)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "sweeps.jsonl"))
     a = ap.parse_args()
 
@@ -108,6 +109,8 @@ def main() -> int:
                     backend=backend)
         ok, stages, timings = True, traj.stages, traj.request.get("timings", {})
         msg = f"verified={traj.verification['passed']}"
+        if a.save:
+            traj.save(a.save)
     except SolveFailed as exc:
         msg = str(exc)[:300]
         stages, timings = (exc.attempts[0].stages if exc.attempts else []), exc.timings

@@ -28,8 +28,15 @@ ladder:
   slow_warm_factor: 10.0     # a warm-multiplier solve whose mean s/iteration is > 10x the previous
   slow_warm_grace: 60.0      # stage's, judged after 60 s, is dropped for the cold retry; null: off
   stage_options:             # raw Ipopt options per kind of stage (docs/formulation.md)
-    time: {tol: 1.0e-4}      # an intermediate stage only hands the next one its start: monopod
-    torque: {tol: 1.0e-4}    # N=50, seeds 0/1: 833 -> 497 and 974 -> 556 iterations, same optima
+    time:                    # tol: an intermediate stage only hands the next one its start:
+      tol: 1.0e-4            # monopod N=50, seeds 0/1: 833 -> 497 and 974 -> 556 iterations
+      mu_strategy: monotone  # the warm J_time stages. Biped N=100, stage 2 of the 2 m/s gait
+                             # from one start, seeds 0/1, 300 s cap: adaptive ran out (98-100 %
+                             # degenerate), mu_max 1 or 1e-2 too; monotone solved in 240/368
+                             # iterations (59/270 s). Monopod N=50, 4 cases x 2 seeds: ladder
+                             # median 37.1 -> 35.5 s, sum -13 %, worst 113 -> 64 s (pyramid
+                             # mu 0.2 slower on both seeds). bench/findings.md, seventh session
+    torque: {tol: 1.0e-4}    # same rule as time: monopod N=50, same optima
     final: {tol: 1.0e-6}     # the last stage is solved to the thesis's tol
   fallback_options:          # the retry of a failed first solve (cold, same start)
     initialize: {mu_strategy: monotone}  # biped N=100 stage 0, seed 0: 510 iterations, where
