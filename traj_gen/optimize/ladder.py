@@ -24,7 +24,7 @@ Pace guard: a multiplier warm start can make every iteration far more expensive 
 the biped turn's seed 1, stage 1, with the old 1e-9 bound pushes: 16.6 s per iteration
 against 0.4-0.8 s in the stages around it, and 0.37 s for the cold retry of the same stage).
 So a warm-multiplier solve whose mean time per iteration exceeds ``slow_warm_factor`` times
-the previous stage's mean is stopped and the stage falls back to cold multipliers at once. It
+the previous stage's median is stopped and the stage falls back to cold multipliers at once. It
 judges a solve only after 10 iterations and ``slow_warm_grace`` s (60): at biped N = 30 a
 stage of 0.8 s iterations after one of 0.08 s tripped a factor of 10, and the cold retry took
 1437 iterations, more than the warm solve could have cost. It needs a backend that calls the
@@ -312,10 +312,17 @@ class _PaceGuard:
 
     @classmethod
     def after(cls, previous: StageStats, cfg: LadderConfig) -> _PaceGuard | None:
-        """The guard for a warm solve following ``previous`` (None: off, or no reference)."""
+        """The guard for a warm solve following ``previous`` (None: off, or no reference).
+
+        The reference is the previous stage's median s/iteration where its profile has one,
+        else its mean: a stage that was itself slowed by a degenerate stretch (and then
+        retried) would otherwise set a limit that lets the next one degenerate unchecked
+        (biped N = 100, seed 0: stage 5's mean was 2.1 s/iteration, its median 0.33 s)."""
         if cfg.slow_warm_factor is None or previous.iterations <= 0:
             return None
-        reference = previous.wall_time / previous.iterations
+        median_ms = (previous.profile or {}).get("ms_per_iteration")
+        reference = (1e-3 * median_ms if median_ms else
+                     previous.wall_time / previous.iterations)
         return cls(cfg.slow_warm_factor * reference, reference, previous.index,
                    cfg.slow_warm_grace)
 
