@@ -153,8 +153,11 @@ def schedule_checks(traj: Any, swing_height: float, eps: float
 
 
 def foot_heights(traj: Any) -> np.ndarray:
-    """Foot heights (m) at every sample, (M, n_feet), from the model's numpy functions."""
-    from traj_gen.analysis.kinematics import foot_kinematics
+    """Foot heights (m) at every sample, (M, n_feet), from the model's numpy functions
+    (the model layer's, not analysis's: tasks sit below analysis)."""
     from traj_gen.model import load_robot
 
-    return np.asarray(foot_kinematics(traj, load_robot(traj.robot)).heights)
+    fns = load_robot(traj.robot).functions("numpy")
+    n_feet = len(traj.feet)
+    return np.array([np.asarray(fns.foot_positions(q), dtype=float).ravel().reshape(n_feet, 3)[:, 2]
+                     for q in traj.q])
