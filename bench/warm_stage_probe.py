@@ -7,7 +7,9 @@ stages' settings in config/solver.yaml (bench/findings.md lists the runs).
         --variants '{mu_max1: {mu_max: 1.0}, monotone: {mu_strategy: monotone}}'
 
 The ladder runs with the default settings down to ``--prefix-eps`` (stages 0 and 1 for
-100). Its end point, multipliers included, is kept in ``--state`` (a pickle; a later run
+100), its last stage as an intermediate one (runs before 2026-12-18 00:50 solved it with the
+final stage's tol 1e-6 instead: their probed stage started from a tighter point than the
+ladder's). Its end point, multipliers included, is kept in ``--state`` (a pickle; a later run
 with the same problem and file skips the prefix). The next stage (eps / factor) is then
 solved once per variant from that same point: the default stage options with the
 variant's raw Ipopt options over them, warm multipliers unless the variant says
@@ -22,7 +24,7 @@ import json
 import os
 import pickle
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -63,7 +65,10 @@ def main() -> int:
                       seeds=[a.seed], backend="casadi", target_speed=a.speed,
                       turn_angle=a.turn_angle, extras=yaml.safe_load(a.extras)).validate()
     settings = PlannerSettings.load(robot=a.robot, task=a.task)
-    cfg = with_final_eps(settings.ladder, a.prefix_eps)
+    # The prefix's last stage is an intermediate one of the real ladder: without the "final"
+    # options (tol 1e-6), which would hand the probed stage another start.
+    cfg = replace(with_final_eps(settings.ladder, a.prefix_eps), stage_options={
+        k: v for k, v in settings.ladder.stage_options.items() if k != "final"})
     problem, _task, _params = build_problem(req)
     backend = _Tracing(get_backend("casadi"))
     backend.prepare(problem.m)
