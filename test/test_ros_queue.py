@@ -116,6 +116,9 @@ def test_three_clients_are_solved_in_order_a_fourth_is_refused_a_waiter_canceled
         assert result.status == GoalStatus.STATUS_SUCCEEDED, result.result.message
         assert read_trajectory(result.result.mcap_path).request["mu"] == mu  # its own problem
     assert len({r.result.trajectory_id for r in done}) == 3
+    # rclpy runs a future's done callbacks as executor tasks, after done() is already true:
+    # under load the last one can still be pending here (seen on a fresh clone, 2026-12-18).
+    _until(lambda: len(finished) == 3, 10.0)
     assert finished[0] < finished[1] < finished[2]
     # in order: each waited while the ones before it were solved (its places counted down)
     assert clients[0].places() in ([], [1])
