@@ -55,7 +55,7 @@ def main() -> int:
     from traj_gen.optimize.backends import SolveOptions, get_backend
     from traj_gen.optimize.costs import WEIGHTS
     from traj_gen.optimize.iteration_profile import summarize
-    from traj_gen.optimize.ladder import Stage, run_ladder, schedule, with_final_eps
+    from traj_gen.optimize.ladder import run_ladder, schedule, with_final_eps
     from traj_gen.optimize.planner import PlannerSettings, build_problem
     from traj_gen.optimize.seeding import seed_problem
     from traj_gen.request import PlanRequest
@@ -93,7 +93,6 @@ def main() -> int:
     prev_s_per_it = prev["wall_time"] / max(prev["iterations"], 1)
     stage = next(s for s in schedule(with_final_eps(settings.ladder, 1e-4))
                  if s.eps < a.prefix_eps * (1 - 1e-9))
-    assert isinstance(stage, Stage)
     variants = yaml.safe_load(a.variants) or {}
     variants["default"] = {}
     for tag, spec in variants.items():

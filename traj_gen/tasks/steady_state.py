@@ -153,11 +153,9 @@ def schedule_checks(traj: Any, swing_height: float, eps: float
 
 
 def foot_heights(traj: Any) -> np.ndarray:
-    """Foot heights (m) at every sample, (M, n_feet), from the model's numpy functions
-    (the model layer's, not analysis's: tasks sit below analysis)."""
+    """Foot heights (m) at every sample, (M, n_feet): Robot.foot_positions (the model layer's
+    kinematics; tasks sit below analysis)."""
     from traj_gen.model import load_robot
 
-    fns = load_robot(traj.robot).functions("numpy")
-    n_feet = len(traj.feet)
-    return np.array([np.asarray(fns.foot_positions(q), dtype=float).ravel().reshape(n_feet, 3)[:, 2]
-                     for q in traj.q])
+    robot = load_robot(traj.robot)
+    return np.array([robot.foot_positions(q)[:, 2] for q in traj.q])
