@@ -99,6 +99,11 @@ def test_stage_success_rule():
     assert stage_ok("max_iter", 1e-8, final=False, cfg=cfg)
     assert not stage_ok("max_iter", 1e-8, final=True, cfg=cfg)
     assert not stage_ok("infeasible", 0.0, final=False, cfg=cfg)
+    assert not stage_ok("error", 1e-8, final=False, cfg=cfg, objective="time")
+    # J_initialize is a constant: a feasible point is its optimum, whatever Ipopt said
+    assert stage_ok("error", 1e-8, final=False, cfg=cfg, objective="initialize")
+    assert stage_ok("max_iter", 1e-8, final=True, cfg=cfg, objective="initialize")
+    assert not stage_ok("error", 1e-3, final=False, cfg=cfg, objective="initialize")
 
 
 def test_stage_time_limit_fails_the_seed_and_timings_are_reported(robot):

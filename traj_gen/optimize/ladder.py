@@ -38,6 +38,9 @@ Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptab
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
 at a point with violation <= feasibility_tol succeeds on an *intermediate* stage (the next,
 tighter stage starts from a feasible point and usually recovers) but not on the final stage.
+A J_initialize stage succeeds at any point with violation <= feasibility_tol, whatever the
+status: its objective is a constant, so a feasible point is an optimum (biped N = 50, hip
+limit as printed, seed 1: the cold retry of stage 0 ended Ipopt's 'error' at violation 9e-9).
 Everything else ("infeasible", "error", "time_limit", infeasible max_iter) fails the seed.
 """
 
@@ -166,9 +169,12 @@ class LadderResult:
     warm: WarmStart | None = None
 
 
-def stage_ok(status: str, violation: float, final: bool, cfg: LadderConfig) -> bool:
+def stage_ok(status: str, violation: float, final: bool, cfg: LadderConfig,
+             objective: str = "") -> bool:
     """The stage success rule (module docstring)."""
     feasible = violation <= cfg.feasibility_tol
+    if objective == "initialize" and feasible:
+        return True
     if status == "solved":
         return True
     if status == "acceptable":
@@ -263,7 +269,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             if stop():
                 raise Cancelled(f"stopped during stage {st.index} (eps = {st.eps:g})")
             cv = float(max(res.constraint_violation, res.bound_violation))
-            ok = stage_ok(res.status, cv, final, cfg) and np.isfinite(cv)
+            ok = stage_ok(res.status, cv, final, cfg, st.objective) and np.isfinite(cv)
             if attempt == 0 and not ok:
                 first_failure = pace.describe() if pace is not None and pace.tripped \
                     else f"{'warm' if mult else 'first'} solve ended '{res.status}'"
