@@ -1,4 +1,4 @@
-"""The (3.40) hip limit's reference: ``hip_limit: body`` (default) or ``absolute`` (as printed).
+"""The (3.40) hip limit's reference: ``hip_limit: absolute`` (as printed, the default) or ``body``.
 
 One monopod derivation (a private cache), then its ``absolute`` twin loaded from the same
 cache entry; rows, the optimizer's constraints and the verifier's check on hand-set poses.
@@ -25,7 +25,8 @@ from traj_gen.trajectory import Trajectory
 
 REPO = Path(__file__).resolve().parents[1]
 MONOPOD = (REPO / "config" / "robots" / "monopod.yaml").read_text()
-ABSOLUTE = MONOPOD.replace("hip_limit: body", "hip_limit: absolute")
+ABSOLUTE = MONOPOD
+BODY = MONOPOD.replace("hip_limit: absolute", "hip_limit: body")
 LIMIT = math.radians(135.0)
 
 
@@ -35,10 +36,10 @@ def pair(tmp_path_factory):
     root = tmp_path_factory.mktemp("hip_limit")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("TRAJ_GEN_CACHE", str(root / "cache"))
-        body = load_robot("monopod")
         path = root / "monopod.yaml"  # same name, so the same cache file name
-        path.write_text(ABSOLUTE)
-        absolute = load_robot(path)
+        path.write_text(BODY)
+        body = load_robot(path)
+        absolute = load_robot("monopod")
     return body, absolute
 
 
@@ -56,16 +57,17 @@ def violation(robot, q: np.ndarray) -> float:
     return max(max(lo - row @ q, row @ q - hi, 0.0) for _, row, lo, hi in robot.joint_limits)
 
 
-def test_config_files_keep_the_body_reference_and_the_key_defaults_to_it():
+def test_config_files_use_the_thesis_reference_and_the_key_defaults_to_it():
     for name in ("monopod", "biped"):
         desc = load_description(REPO / "config" / "robots" / f"{name}.yaml")
-        assert desc.hip_limit == "body"
-    assert parse_description(MONOPOD.replace("hip_limit: body\n", "")).hip_limit == "body"
+        assert desc.hip_limit == "absolute"
+    assert "hip_limit: absolute\n" in MONOPOD
+    assert parse_description(MONOPOD.replace("hip_limit: absolute\n", "")).hip_limit == "absolute"
 
 
 def test_unknown_reference_names_the_field_and_the_allowed_values():
     with pytest.raises(InvalidRequest) as exc:
-        parse_description(MONOPOD.replace("hip_limit: body", "hip_limit: thigh"))
+        parse_description(MONOPOD.replace("hip_limit: absolute", "hip_limit: thigh"))
     assert exc.value.field == "robot"
     msg = str(exc.value)
     assert "hip_limit" in msg and "'body'" in msg and "'absolute'" in msg and "thigh" in msg
@@ -77,7 +79,7 @@ def test_only_the_hips_change_reference():
     assert refs == {"hip": "absolute", "knee": "parent"}
     biped = (REPO / "config" / "robots" / "biped.yaml").read_text()
     refs = {j.name: j.limit_reference for j in
-            parse_description(biped.replace("hip_limit: body", "hip_limit: absolute")).joints}
+            parse_description(biped).joints}
     assert refs == {"left_hip": "absolute", "left_knee": "parent", "right_hip": "absolute",
                     "right_knee": "parent"}
 
@@ -91,7 +93,7 @@ def test_switching_reuses_the_derived_model(pair):
 
 def test_signature_ignores_limits_bounds_motor_and_comments():
     base = dynamics_signature(parse_description(MONOPOD))
-    for old, new in (("hip_limit: body", "hip_limit: absolute"),
+    for old, new in (("hip_limit: absolute", "hip_limit: body"),
                      ("limit_deg: [0.0, 135.0]", "limit_deg: [-45.0, 135.0]"),
                      ("theta_deg: [0.0, 180.0]", "theta_deg: [10.0, 170.0]"),
                      ("stall_torque_Nm: 54.0", "stall_torque_Nm: 20.0"),
@@ -178,14 +180,14 @@ def test_urdf_range_of_an_absolute_hip():
     # child - parent with theta_hip in [0, 135] deg and theta in (0, 180) deg
     assert urdf_joint_range(desc, hip) == pytest.approx((-math.pi, LIMIT))
     assert urdf_joint_range(desc, knee) == pytest.approx((0.0, LIMIT))
-    body_hip = parse_description(MONOPOD).joints[0]
-    assert urdf_joint_range(parse_description(MONOPOD), body_hip) == pytest.approx((-LIMIT, 0.0))
+    body_hip = parse_description(BODY).joints[0]
+    assert urdf_joint_range(parse_description(BODY), body_hip) == pytest.approx((-LIMIT, 0.0))
 
 
 def test_request_key_sees_the_reference_only_when_absolute(tmp_path):
     from traj_gen.runner import robot_hip_limit
 
     path = tmp_path / "monopod.yaml"
-    path.write_text(ABSOLUTE)
+    path.write_text(BODY)
     # "body" is left out of the key (the keys solved before the option stay); "absolute" in.
-    assert (robot_hip_limit("monopod"), robot_hip_limit(str(path))) == ("body", "absolute")
+    assert (robot_hip_limit("monopod"), robot_hip_limit(str(path))) == ("absolute", "body")

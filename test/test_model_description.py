@@ -89,14 +89,16 @@ def test_torque_map_and_relative_rates(robots):
     np.testing.assert_array_equal(sym_B, B)
 
 
-def test_joint_limit_rows_are_flexion_angles(robots):
+def test_joint_limit_rows_absolute_hip_and_knee_flexion(robots):
     mono = robots["monopod"]
     limits = {jl.name: jl for jl in mono.joint_limits}
     c = {n: i for i, n in enumerate(mono.coordinates)}
     q = mono.q_rest.copy()
-    q[c["theta_hip"]] -= 0.5  # thigh swung forward of the body: hip flexion +0.5
+    q[c["theta"]] += 0.3  # the body's pitch does not enter the (3.40) hip row as printed
+    q[c["theta_hip"]] -= 0.5  # thigh swung forward: its absolute pitch is 90 deg - 0.5
     q[c["theta_knee"]] += 0.2  # shank rotated backward of the thigh: knee flexion +0.7
-    assert limits["hip"].row @ q == pytest.approx(0.5)
+    assert limits["hip"].row @ q == pytest.approx(math.pi / 2 - 0.5)
+    assert (limits["hip"].lower, limits["hip"].upper) == pytest.approx((0, math.radians(135)))
     assert limits["knee"].row @ q == pytest.approx(0.7)
     assert (limits["knee"].lower, limits["knee"].upper) == pytest.approx((0, math.radians(135)))
 

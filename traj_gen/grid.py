@@ -101,12 +101,15 @@ def where_solved() -> dict[str, Any]:
 
 
 def _commit() -> str | None:
-    """The checkout's commit (the package version alone says nothing between releases)."""
+    """The checkout's commit (the package version alone says nothing between releases), with
+    "-dirty" when tracked files differ from it: a robot yaml edited in place changes every
+    solve while the commit stays the same."""
     import subprocess
 
     try:
-        out = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), "rev-parse",
-                              "--short", "HEAD"], capture_output=True, text=True, timeout=10)
+        out = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), "describe",
+                              "--always", "--dirty", "--abbrev=7", "--exclude=*"],
+                             capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired):
         return None
     return out.stdout.strip() or None if out.returncode == 0 else None

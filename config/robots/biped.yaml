@@ -20,11 +20,11 @@ hip_link:                          # rigidly part of the body; axis along the la
   length: 0.2                      # hip width: the legs hang from its two ends
   radius: 0.025
 
-# (3.40) for the hips (docs/model.md, "The hip limit"): "body" limits the hip flexion
-# sign * (theta_hip - theta) relative to the body axis (our reading, the default today);
-# "absolute" limits the thigh's absolute pitch theta_hip itself, as the thesis prints (3.40).
+# (3.40) for the hips (docs/model.md, "The hip limit"): "absolute" limits the thigh's
+# absolute pitch theta_hip itself, as the thesis prints (3.40) (the default); "body" limits
+# the hip flexion sign * (theta_hip - theta) relative to the body axis (a physical hip stop).
 # The hips' limit_deg is read in the chosen reference; the knees are relative in both.
-hip_limit: body
+hip_limit: absolute
 
 legs:
   - name: left

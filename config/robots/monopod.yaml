@@ -17,11 +17,11 @@ body:
 
 hip_link: null                     # no lateral hip link: the leg is at the base point
 
-# (3.40) for the hips (docs/model.md, "The hip limit"): "body" limits the hip flexion
-# sign * (theta_hip - theta) relative to the body axis (our reading, the default today);
-# "absolute" limits the thigh's absolute pitch theta_hip itself, as the thesis prints (3.40).
+# (3.40) for the hips (docs/model.md, "The hip limit"): "absolute" limits the thigh's
+# absolute pitch theta_hip itself, as the thesis prints (3.40) (the default); "body" limits
+# the hip flexion sign * (theta_hip - theta) relative to the body axis (a physical hip stop).
 # The hips' limit_deg is read in the chosen reference; the knees are relative in both.
-hip_limit: body
+hip_limit: absolute
 
 legs:
   - name: leg

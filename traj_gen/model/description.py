@@ -21,11 +21,11 @@ SCHEMA_VERSION = 1
 BASE_COORDINATES = ("x", "y", "z", "phi", "theta", "psi")
 BODY_PITCH = "theta"
 # What the (3.40) limit of a hip (a joint whose parent is the body) is measured from
-# (docs/model.md, "The hip limit"): "body" limits the flexion relative to the body
-# axis (our reading, the default); "absolute" limits the thigh's absolute pitch, as (3.40) is
-# printed. The knee row is relative to the thigh in both.
+# (docs/model.md, "The hip limit"): "absolute" limits the thigh's absolute pitch, as (3.40)
+# is printed (the default); "body" limits the flexion relative to the body axis (a physical
+# hip stop, our first reading). The knee row is relative to the thigh in both.
 HIP_LIMIT_REFERENCES = ("body", "absolute")
-DEFAULT_HIP_LIMIT = "body"
+DEFAULT_HIP_LIMIT = "absolute"
 
 
 @dataclass(frozen=True)
