@@ -103,6 +103,13 @@ def load_runs(folder: Path) -> list[dict]:
     return runs
 
 
+def hip_limits(runs: list[dict]) -> str:
+    """The (3.40) hip references the runs' trajectories were solved with."""
+    found = {(r["traj"].request or {}).get("hip_limit", "not recorded")
+             for r in runs if r["traj"] is not None}
+    return ", ".join(f"`{h}`" for h in sorted(found)) or "-"
+
+
 def fmt(x: float, digits: int = 3) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}g}"
 
@@ -200,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         "pose periodic except x and y, contact forced on nodes 20-30, each flight phase "
         ">= 0.12 s: the requirement that makes it a hop, see docs/formulation.md). One seed "
         "per run (`--max-seed-attempts 1`), so a failing seed counts as a failure. Backend: the "
-        "embedded Ipopt 3.14 + MUMPS (casadi).\n")
+        "embedded Ipopt 3.14 + MUMPS (casadi). Hip limit (3.40), as recorded by the runs: "
+        f"{hip_limits(runs)} (docs/model.md, \"The hip limit\").\n")
 
     add("## Problem size (Table 4.1)\n")
     out.extend(size_table(runs))
