@@ -299,6 +299,7 @@ def test_cli_sends_presets_to_a_scheduler(cluster, tmp_path):
                  "--scheduler", cluster["address"], "--out", str(tmp_path), "--no-progress"])
     index = json.loads((tmp_path / "monopod_hop" / "results.json").read_text())
     assert code == 0 and index["scheduler"] == "dask"
+    assert 1 <= index["workers"] <= len(WORKERS)  # the cluster's count, not a placeholder
     (rec,) = index["seeds"]
     assert rec["seed"] == 3 and rec["success"] and rec["stages"][-1]["eps"] == 100.0
     assert rec["solved_on"]["worker_name"] in WORKERS

@@ -213,6 +213,7 @@ class _ExpState:
     records: dict[int, dict[str, Any]] = field(default_factory=dict)
     prereqs: list[_Prereq] = field(default_factory=list)
     t0: float = field(default_factory=time.monotonic)
+    workers: int = 0  # the cluster's worker count when the grid started (results.json)
 
 
 def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: Any, *,
@@ -239,7 +240,9 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
     t_start = time.monotonic()
     run_id = uuid.uuid4().hex[:8]  # keys unique per run on a long-lived shared scheduler
     outs = out_dirs or {}
-    states = {e.name: _ExpState(e, e.request, Path(outs.get(e.name, out_root / e.name)))
+    n_workers = len(client.scheduler_info().get("workers", {}))
+    states = {e.name: _ExpState(e, e.request, Path(outs.get(e.name, out_root / e.name)),
+                                workers=n_workers)
               for e in experiments}
     # Problems the grid solves as experiments of its own (the ones needing no apex). A bad
     # field is reported now, naming it, not by every worker after the grid has started.
@@ -480,7 +483,7 @@ def _write_index(st: _ExpState) -> dict[str, Any]:
     except InvalidRequest:  # the apex never came (its prerequisite failed): no problem key
         key = ""
     index = build_index(st.exp, st.request, records, pre_info, time.monotonic() - st.t0,
-                        workers=0, key=key)
+                        workers=st.workers, key=key)
     index["scheduler"] = "dask"
     _write_json(st.out / "results.json", index)
     return index
