@@ -36,6 +36,29 @@ def test_committed_trajectory_passes_the_verifier(path: Path):
     assert traj.n_nodes == req["nodes"]
 
 
+def test_committed_runs_resume_as_the_same_problems():
+    """`traj-gen run ... --out docs/results/chapter5-6_runs --resume` would solve nothing: every
+    committed seed poses its preset's problem, the apex tasks from the committed steady
+    optimum (numbers, not the file they were first read from)."""
+    from dataclasses import replace
+
+    from traj_gen.runner import load_experiment, same_problem
+    from traj_gen.tasks.apex import apex_state
+
+    runs = RESULTS / "chapter5-6_runs"
+    steady = json.loads((runs / "biped_steady_2ms" / "results.json").read_text())
+    apex = apex_state(Trajectory.load(runs / "biped_steady_2ms" / steady["optimum_file"]))
+    for index_path in sorted(runs.glob("*/results.json")):
+        index = json.loads(index_path.read_text())
+        exp = load_experiment(index["experiment"])
+        request = exp.request
+        if request.task != "steady-state":
+            request = replace(request, extras={**request.extras, "apex": apex.as_extras()})
+        for rec in index["seeds"]:
+            path = index_path.parent / rec["file"]
+            assert same_problem(path, replace(request, seeds=[rec["seed"]])), path
+
+
 def _table_value(text: str, section: str, row: str) -> float:
     body = text.split(f"## {section}\n", 1)[1].split("\n## ", 1)[0]
     match = re.search(rf"^\| {re.escape(row)} \| ([-0-9.]+) \|", body, flags=re.M)

@@ -76,6 +76,7 @@ def test_presets_load(path):
     assert req.nodes == (150 if req.target_speed == 4.0 else 100)
     assert req.extras["horizon"] == 1.0 and len(req.seeds) == 5
     assert exp.thesis.get("section")
+    assert exp.source == f"config/experiments/{path.name}"  # not this checkout's path
     if req.task == "steady-state":
         req.validate()
         assert prerequisite_requests(exp, req) == []
@@ -100,6 +101,18 @@ def test_request_key_ignores_search_fields_and_fills_defaults():
                 extras={"horizon": 1.0})  # swing_height 0.05 is the default
     assert request_key(a) == request_key(b)
     assert request_key(a) != request_key(replace(a, nodes=50))
+
+
+def test_request_key_sees_the_apex_numbers_not_where_they_came_from():
+    exp = load_experiment(PRESET_DIR / "biped_turn_right45_2ms.yaml")
+    q = [0.0, 0.0, 0.4, 0.0, 1.9, 0.0, 1.2, 1.6, 1.4, 1.9]
+
+    def turn(source: str, z: float = 0.4):
+        apex = {"q": [*q[:2], z, *q[3:]], "dq": [2.0] + [0.0] * 9, "source": source}
+        return replace(exp.request, extras={**exp.request.extras, "apex": apex})
+
+    assert request_key(turn("a/seed_0.npz")) == request_key(turn("b/copy_of_seed_0.npz"))
+    assert request_key(turn("a/seed_0.npz")) != request_key(turn("a/seed_0.npz", z=0.41))
 
 
 # ----- the runner's mechanics, on monopod hops -------------------------------------------
@@ -213,3 +226,17 @@ def test_report_writes_tables_and_figures(steady_run, tmp_path):
     assert "Thesis reference `steady_2.0`" in text
     assert index["success_count"] == 1
     assert (tmp_path / "report_figures" / exp.name / "speed.png").is_file()
+
+
+def test_report_names_a_prerequisite_in_either_record_format():
+    from traj_gen.report import _prerequisite_line
+
+    runner = {"task": "steady-state", "request_key": "k1", "seed_used": 2,
+              "resolve_time_s": 3.2, "solve_time_s": 700.0}
+    assert _prerequisite_line(runner) == ("Prerequisite steady-state (apex state, problem k1): "
+                                          "seed 2, resolved in 3 s (its solve took 700 s).")
+    grid = {"task": "steady-state", "request_key": "k1", "found_at": "out/steady/seed_0.npz",
+            "from_experiment": ""}
+    assert _prerequisite_line(grid).endswith("read from `out/steady/seed_0.npz`.")
+    assert "experiment `biped_steady_2ms`" in _prerequisite_line(
+        {**grid, "found_at": "", "from_experiment": "biped_steady_2ms"})

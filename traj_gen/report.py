@@ -208,6 +208,19 @@ def _min_impulse_note(req: dict[str, Any]) -> str:
     return f", min foot impulse {100 * float(share):.0f} % of m g T per window" if share else ""
 
 
+def _prerequisite_line(p: dict[str, Any]) -> str:
+    """One prerequisite of results.json: the runner records how it was resolved, the grid
+    where it was found (or which experiment of the grid solved it)."""
+    head = f"Prerequisite {p['task']} (apex state, problem {p.get('request_key', '-')}): "
+    if "resolve_time_s" in p:
+        solve = p.get("solve_time_s")
+        return (head + f"seed {p.get('seed_used')}, resolved in {p['resolve_time_s']:.0f} s"
+                + (f" (its solve took {solve:.0f} s)" if solve else "") + ".")
+    if p.get("from_experiment"):
+        return head + f"the optimum of experiment `{p['from_experiment']}` of the same grid."
+    return head + f"read from `{p.get('found_at') or '-'}`."
+
+
 def experiment_section(folder: str | Path, out_md: Path, robot: Any, plots: bool,
                        refs: dict[str, Any]) -> list[str]:
     folder = Path(folder)
@@ -233,10 +246,7 @@ def experiment_section(folder: str | Path, out_md: Path, robot: Any, plots: bool
                 "back; their wall time is the planner's own)" if any(
                     r.get("resumed") for r in index["seeds"]) else "") + ".", ""]
     for p in index.get("prerequisites") or []:
-        solve = p.get("solve_time_s")
-        lines.append(f"Prerequisite {p['task']} (apex state): seed {p.get('seed_used')}, "
-                     f"resolved in {p['resolve_time_s']:.0f} s"
-                     + (f" (its solve took {solve:.0f} s)" if solve else "") + ".")
+        lines.append(_prerequisite_line(p))
     lines += ["", *_seed_table(index, sums), "", *_stage_table(index), ""]
     if sums:
         lines += [f"Statistics over the {len(sums)} successful seeds (population variance):",

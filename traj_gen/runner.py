@@ -80,6 +80,15 @@ def preset_path(name: str | Path) -> Path:
     raise InvalidRequest("preset", f"no such preset file or name: {name}; names: {known}")
 
 
+def _shown_path(path: Path) -> str:
+    """A preset's path as results.json and the report show it: config/experiments/<name>.yaml
+    for the package's own presets (not this machine's checkout path), else as given."""
+    resolved = path.resolve()
+    if resolved.parent == PRESET_DIR:
+        return str(resolved.relative_to(PRESET_DIR.parents[1]))
+    return str(path)
+
+
 def load_experiment(path: str | Path) -> Experiment:
     """Read a preset YAML (config/experiments/*.yaml, by path or name); InvalidRequest names a
     bad key. A ``traj-gen plan`` preset (``request:`` and ``task:`` sections, e.g.
@@ -112,7 +121,7 @@ def load_experiment(path: str | Path) -> Experiment:
     return Experiment(name=str(data.get("name", path.stem)), request=request,
                       thesis=dict(data.get("thesis") or {}),
                       prerequisite=dict(data.get("prerequisite") or {}),
-                      source=str(path), description=str(data.get("description", "")))
+                      source=_shown_path(path), description=str(data.get("description", "")))
 
 
 def _plan_preset_as_experiment(data: dict[str, Any], path: Path) -> dict[str, Any]:
@@ -157,10 +166,12 @@ def request_key(request: PlanRequest) -> str:
 
 
 def keyed_params(params: Any) -> dict[str, Any]:
-    """asdict(params) without the ``when_set`` fields that are at their default."""
+    """asdict(params) without the ``when_set`` fields that are at their default and the
+    ``never`` fields (provenance, not problem)."""
     values = asdict(params)
     for f in dataclass_fields(params):
-        if f.metadata.get("key") == "when_set" and values[f.name] == f.default:
+        rule = f.metadata.get("key")
+        if rule == "never" or (rule == "when_set" and values[f.name] == f.default):
             del values[f.name]
     return values
 
@@ -450,6 +461,14 @@ def same_problem(path: Path, request: PlanRequest) -> bool:
 
     saved = dict(Trajectory.load(path).request or {})
     fields = {k: saved[k] for k in PlanRequest.__dataclass_fields__ if k in saved}
+    params = saved.get("task_params") or {}
+    if params.get("apex_q") and params.get("apex_dq"):
+        # The apex the seed was solved from, as numbers: its apex_from file need not exist
+        # here (a committed result checked out elsewhere).
+        extras = {k: v for k, v in (fields.get("extras") or {}).items() if k != "apex_from"}
+        extras["apex"] = {"q": params["apex_q"], "dq": params["apex_dq"],
+                          "source": params.get("apex_source", "")}
+        fields["extras"] = extras
     try:
         return request_key(PlanRequest.from_dict(fields)) == request_key(request)
     except InvalidRequest:

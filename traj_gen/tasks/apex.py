@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Self
 
@@ -212,7 +212,9 @@ class ApexTaskParams:
     # The apex state as plain tuples, so the params stay JSON-ready (trajectory metadata).
     apex_q: tuple[float, ...] = ()
     apex_dq: tuple[float, ...] = ()
-    apex_source: str = ""
+    # Provenance text, not part of the problem: the same apex read from another copy of its
+    # file poses the same problem (runner.request_key leaves "never" fields out).
+    apex_source: str = field(default="", metadata={"key": "never"})
     speed: float = 2.0  # m/s, the speed of the gait whose apex the task starts or ends at
     horizon: float = 1.0  # s, T of (3.32)
 
