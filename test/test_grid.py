@@ -40,7 +40,7 @@ from grid import small_grid  # noqa: E402  (bench/grid.py: the grid the benchmar
 
 from traj_gen.errors import InvalidRequest  # noqa: E402
 from traj_gen.grid import run_grid  # noqa: E402
-from traj_gen.runner import request_key  # noqa: E402
+from traj_gen.runner import PRESET_DIR, request_key  # noqa: E402
 
 BIN = Path(sys.executable).parent
 WORKERS = ("w0", "w1")
@@ -321,7 +321,9 @@ def test_bench_projection_schedules_dependents_after_their_gait(tmp_path):
     times = tmp_path / "times.json"
     times.write_text(json.dumps({"steady-state": 100.0, "turn": 200.0, "monopod-hop": 5.0}))
     proj = bench_grid.projection([times], [1, 64])
-    assert proj["plans"] == 24 * 5 + bench_grid.MONOPOD_STUDY
+    # every biped preset's 5 seeds (the thesis's 24 experiments and our variants) + the monopod
+    assert proj["plans"] == 5 * len(list(PRESET_DIR.glob("biped_*.yaml"))) \
+        + bench_grid.MONOPOD_STUDY >= 24 * 5 + bench_grid.MONOPOD_STUDY
     assert proj["makespan_h"]["1"] == pytest.approx(proj["plan_hours"])
     assert proj["critical_path_h"] <= proj["makespan_h"]["64"] < proj["makespan_h"]["1"] / 10
     assert any("acceleration" in n for n in proj["notes"])  # a stand-in time is said

@@ -154,7 +154,10 @@ def test_templated_solve_takes_the_same_path_as_flat() -> None:
         backend = CasadiBackend(templated=templated)
         backend.prepare(problem.m)
         seen: list = []
-        opts = SolveOptions(max_iter=40, trace_iterations=True,
+        # 12 iterations: an unconverged solve amplifies round-off (summation order) from
+        # iteration to iteration; by 40 iterations the two drifted apart by 1e-4 (relative
+        # 7.6e-6 in inf_pr at iteration 29) with the hip limit as printed
+        opts = SolveOptions(max_iter=12, trace_iterations=True,
                             iteration_callback=lambda *a, seen=seen: seen.append(a))
         res = backend.solve(problem.m, opts)
         assert len(seen) >= res.iterations + 1
@@ -163,9 +166,8 @@ def test_templated_solve_takes_the_same_path_as_flat() -> None:
     assert a.iterations == b.iterations and a.raw_status == b.raw_status
     # the hook and the trace work through the templated NLP as through the flat one
     assert calls_a == calls_b and len(a.trace["time"]) == len(b.trace["time"])
-    np.testing.assert_allclose(a.trace["inf_pr"], b.trace["inf_pr"], rtol=1e-6, atol=1e-9)
-    # 40 iterations of an unconverged solve amplify round-off (summation order) a little
-    np.testing.assert_allclose(a.warm.x, b.warm.x, rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(a.trace["inf_pr"], b.trace["inf_pr"], rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(a.warm.x, b.warm.x, rtol=1e-4, atol=1e-6)  # seen: 4e-6 rel
 
 
 # ---------------------------------------------------------------------------------------
