@@ -39,13 +39,13 @@ def robot():
 @pytest.fixture(scope="module", params=["cone", "pyramid"])
 def solved(request, robot):
     friction = request.param
-    seen = []
-    traj = plan(_request(friction), progress=seen.append, robot=robot)
-    return friction, traj, seen
+    seen, beats = [], []
+    traj = plan(_request(friction), progress=seen.append, robot=robot, heartbeat=beats.append)
+    return friction, traj, (seen, beats)
 
 
 def test_ladder_reaches_final_eps_and_verifies(solved, robot):
-    friction, traj, seen = solved
+    friction, traj, (seen, _) = solved
     assert traj.success
     assert traj.verification["passed"], traj.verification["failed"]
     assert [s.eps for s in traj.stages][-1] == pytest.approx(FINAL_EPS)
@@ -65,6 +65,32 @@ def test_ladder_reaches_final_eps_and_verifies(solved, robot):
     history = traj.extras["stage_history__foot_height"]
     assert history.shape == (N, len(traj.stages), 1)
     np.testing.assert_allclose(history[:, -1], traj.extras["foot_height"])
+
+
+def test_heartbeat_follows_every_iteration_of_every_stage(solved):
+    _, traj, (_, beats) = solved
+    assert beats, "no heartbeat"
+    for st in traj.stages:
+        mine = [b for b in beats if b.stage == st.index]
+        assert mine and mine[0].eps == st.eps and mine[0].objective == st.objective_name
+        counts = [b.iterations for b in mine]
+        assert counts == sorted(counts) and counts[-1] >= st.iterations - st.solves
+        assert all(0.0 <= b.elapsed <= st.wall_time + 1.0 for b in mine)
+
+
+def test_heartbeat_printer_logs_once_a_minute_per_stage():
+    from traj_gen.optimize.ladder import Heartbeat
+    from traj_gen.progress_format import heartbeat_printer
+
+    lines: list[str] = []
+    beat = heartbeat_printer("seed 3", lines.append, every_s=60.0)
+    for t in (1.0, 30.0, 61.0, 90.0, 125.0):  # stage 0: lines at 61 s and 125 s
+        beat(Heartbeat(0, 1000.0, "initialize", int(t), t, 1e-2))
+    beat(Heartbeat(1, 100.0, "time", 3, 2.0, 1e-3))  # a new stage starts its own clock
+    beat(Heartbeat(1, 100.0, "time", 70, 62.0, 1e-3))
+    assert len(lines) == 3
+    assert lines[0].startswith("[seed 3] stage 0") and "iter    61" in lines[0]
+    assert "running" in lines[2] and "stage 1" in lines[2] and "62.0 s" in lines[2]
 
 
 def test_verifier_flags_corrupted_state(solved, robot):

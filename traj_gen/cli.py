@@ -21,7 +21,7 @@ from typing import Any
 
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
 from traj_gen.io.library import DEFAULT_FOLDER as DEFAULT_LIBRARY
-from traj_gen.progress_format import format_problem_size, format_stage
+from traj_gen.progress_format import format_problem_size, format_stage, heartbeat_printer, say
 from traj_gen.trajectory import StageStats
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CANCELLED = 0, 1, 2, 130
@@ -133,7 +133,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(format_stage(s, time.monotonic() - t0), flush=True)
 
     try:
-        traj = plan(request, progress=progress)
+        traj = plan(request, progress=progress, heartbeat=heartbeat_printer("running", say))
     except SolveFailed as exc:
         print(f"FAILED: {exc}", file=sys.stderr)
         return EXIT_FAILED

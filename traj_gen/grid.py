@@ -153,14 +153,15 @@ def prerequisite_task(request_data: dict[str, Any]) -> TaskResult:
     """A prerequisite's own request, solved as ``plan`` solves it (its seeds in turn)."""
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.planner import plan
-    from traj_gen.progress_format import stage_printer
+    from traj_gen.progress_format import heartbeat_printer, say, stage_printer
 
     request = PlanRequest.from_dict(request_data)
     t0 = time.monotonic()
     on = where_solved()
+    label = f"prerequisite {request.task}"
     try:
-        traj = plan(request, progress=stage_printer(f"prerequisite {request.task}", t0,
-                                                    lambda s: print(s, flush=True)))
+        traj = plan(request, progress=stage_printer(label, t0, say),
+                    heartbeat=heartbeat_printer(label, say))
     except SolveFailed as exc:
         return TaskResult({"success": False, "message": str(exc), "solved_on": on,
                            "wall_time_s": time.monotonic() - t0})

@@ -8,8 +8,19 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from traj_gen.trajectory import StageStats
+
+if TYPE_CHECKING:  # the ladder pulls in Pyomo; the printer only reads the fields
+    from traj_gen.optimize.ladder import Heartbeat
+
+HEARTBEAT_EVERY_S = 60.0  # a line a minute inside a stage: a 30-min stage 0 is not silent
+
+
+def say(text: str) -> None:
+    """print, flushed: worker processes' lines reach a log as they happen."""
+    print(text, flush=True)
 
 
 def format_stage(s: StageStats, elapsed: float) -> str:
@@ -41,3 +52,25 @@ def stage_printer(label: str, t0: float,
     """A ``plan(progress=...)`` callback logging ``[label] <stage line>``, timed from ``t0``
     (a ``time.monotonic()`` reading)."""
     return lambda s: log(f"[{label}] {format_stage(s, time.monotonic() - t0)}")
+
+
+def format_heartbeat(h: Heartbeat) -> str:
+    """A running stage as one line, in the columns of format_stage."""
+    return (f"stage {h.stage}  eps {h.eps:8.1e}  {h.objective:<10s} running    "
+            f"iter {h.iterations:5d}  inf_pr {h.inf_pr:8.1e}  {h.elapsed:6.1f} s in the stage")
+
+
+def heartbeat_printer(label: str, log: Callable[[str], None],
+                      every_s: float = HEARTBEAT_EVERY_S) -> Callable[[Heartbeat], None]:
+    """A ``plan(heartbeat=...)`` callback logging ``[label] <running stage>`` at most once per
+    ``every_s`` of a stage (the first line after ``every_s``, none for shorter stages)."""
+    last = {"stage": -1, "t": 0.0}
+
+    def beat(h: Heartbeat) -> None:
+        if h.stage != last["stage"] or h.elapsed < last["t"]:
+            last.update(stage=h.stage, t=0.0)  # a new stage (or its retry's clock)
+        if h.elapsed - last["t"] >= every_s:
+            last["t"] = h.elapsed
+            log(f"[{label}] {format_heartbeat(h)}")
+
+    return beat

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from traj_gen.errors import InvalidRequest
-from traj_gen.progress_format import stage_printer
+from traj_gen.progress_format import heartbeat_printer, say, stage_printer
 from traj_gen.request import PlanRequest
 
 if TYPE_CHECKING:
@@ -255,7 +255,8 @@ def resolve_prerequisite(request: PlanRequest, search: Sequence[str | Path] = ()
     if solve is None:
         from traj_gen.optimize.planner import plan
 
-        traj = plan(request, progress=stage_printer("prereq", t0, log))
+        traj = plan(request, progress=stage_printer("prereq", t0, log),
+                    heartbeat=heartbeat_printer("prereq", log))
     else:
         traj = solve(request)
     wall = time.monotonic() - t0
@@ -344,8 +345,8 @@ def solve_seed_trajectory(request: PlanRequest) -> tuple[dict[str, Any], Any]:
     t0 = time.monotonic()
     record: dict[str, Any] = {"seed": seed, "success": False, "file": None}
     try:
-        traj = plan(request, progress=stage_printer(f"seed {seed}", t0,
-                                                    lambda s: print(s, flush=True)))
+        traj = plan(request, progress=stage_printer(f"seed {seed}", t0, say),
+                    heartbeat=heartbeat_printer(f"seed {seed}", say))
     except SolveFailed as exc:
         record["wall_time_s"] = time.monotonic() - t0
         record["message"] = str(exc)

@@ -159,6 +159,18 @@ def schedule(cfg: LadderConfig) -> list[Stage]:
     return stages
 
 
+@dataclass(frozen=True)
+class Heartbeat:
+    """Where a running stage is: for people watching a long solve."""
+
+    stage: int
+    eps: float
+    objective: str
+    iterations: int  # so far in this stage, a retry's included
+    elapsed: float  # s since the stage began
+    inf_pr: float  # the primal infeasibility of the last iteration
+
+
 @dataclass
 class LadderResult:
     stages: list[StageStats]
@@ -196,8 +208,12 @@ def _restore(snap: list[tuple[Any, Any]]) -> None:
 def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                progress: Callable[[StageStats], None] | None = None,
                should_stop: Callable[[], bool] | None = None,
-               deadline: float | None = None, seed: int | None = None) -> LadderResult:
-    """Run every stage on an already seeded and prepared problem. Raises Cancelled."""
+               deadline: float | None = None, seed: int | None = None,
+               heartbeat: Callable[[Heartbeat], None] | None = None) -> LadderResult:
+    """Run every stage on an already seeded and prepared problem. Raises Cancelled.
+
+    ``heartbeat`` is called after every Ipopt iteration (backends with an iteration
+    callback): the caller throttles it (progress_format.heartbeat_printer)."""
     stages = schedule(cfg)
     stats: list[StageStats] = []
     warm: WarmStart | None = None
@@ -207,8 +223,13 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
     stop = should_stop or (lambda: False)
 
     pace: _PaceGuard | None = None  # the guard of the solve running now, if any
+    beat = {"stage": 0, "eps": 0.0, "objective": "", "t0": 0.0, "done": 0, "it": 0}
 
-    def callback(_it: int, _obj: float, _inf: float) -> bool:
+    def callback(it: int, _obj: float, inf: float) -> bool:
+        if heartbeat is not None:
+            beat["it"] = it
+            heartbeat(Heartbeat(beat["stage"], beat["eps"], beat["objective"],
+                                beat["done"] + it, time.monotonic() - beat["t0"], inf))
         return bool(stop()) or (pace is not None and pace.tick())
 
     for st in stages:
@@ -232,6 +253,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         results: list[Any] = []
         first_failure = ""  # why the first solve failed; reported if the retry ran
         stage_t0 = time.monotonic()
+        beat.update(stage=st.index, eps=st.eps, objective=st.objective, t0=stage_t0, done=0,
+                    it=0)
         for attempt, (mult, use_fallback) in enumerate(attempts):
             remaining = None if deadline is None else deadline - time.monotonic()
             stage_left = None if cfg.stage_time_limit is None else (
@@ -241,6 +264,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             if attempt:
                 _restore(snap)
                 fallbacks += 1
+                beat["done"] += beat["it"] + 1  # the stage's iterations count on in the retry
+                beat["it"] = 0
             cap_s = _min_or_none(remaining, stage_left)
             if remaining is not None and remaining <= 0:
                 stats.append(StageStats(st.index, st.eps, st.objective, "time_limit", False, 0,
@@ -262,7 +287,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 tol=cfg.tol, max_iter=cfg.max_iter_first if st.index == 0 else cfg.max_iter,
                 max_wall_time=cap_s, mu_strategy=cfg.mu_strategy,
                 print_level=cfg.print_level, extra=extra, warm_start_multipliers=mult,
-                iteration_callback=None if should_stop is None and pace is None else callback,
+                iteration_callback=None if should_stop is None and pace is None
+                and heartbeat is None else callback,
                 timing_statistics=cfg.timing_statistics, trace_iterations=cfg.trace_iterations)
             res = backend.solve(problem.m, opts, warm if mult else None)
             results.append(res)

@@ -15,7 +15,7 @@ from typing import Any
 from traj_gen.errors import Cancelled, SolveFailed
 from traj_gen.optimize.backends.base import Backend
 from traj_gen.optimize.extract import extract_trajectory, node_extras, stage_history
-from traj_gen.optimize.ladder import LadderConfig, run_ladder
+from traj_gen.optimize.ladder import Heartbeat, LadderConfig, run_ladder
 from traj_gen.optimize.problem import Problem, ProblemSpec
 from traj_gen.optimize.seeding import seed_problem
 from traj_gen.optimize.settings import solver_settings
@@ -95,8 +95,12 @@ def build_problem(request: PlanRequest, robot: Any | None = None) -> tuple[Probl
 def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = None,
          should_stop: Callable[[], bool] | None = None, *,
          settings: PlannerSettings | None = None, robot: Any | None = None,
-         backend: Backend | None = None) -> Trajectory:
+         backend: Backend | None = None,
+         heartbeat: Callable[[Heartbeat], None] | None = None) -> Trajectory:
     """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled.
+
+    ``progress`` gets every finished stage, ``heartbeat`` every iteration of the running one
+    (run_ladder).
 
     ``robot`` skips loading the model again; ``backend`` replaces the one
     ``request.backend`` names (e.g. an instrumented wrapper). Where the time went before
@@ -141,7 +145,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
 
         lap("seeding_s")
         result = run_ladder(problem, backend, cfg, progress=on_stage, should_stop=should_stop,
-                            deadline=deadline, seed=seed)
+                            deadline=deadline, seed=seed, heartbeat=heartbeat)
         lap("ladder_s")
         if not result.success:
             attempts.append(SeedAttempt(seed, result.stages, result.message))
