@@ -240,3 +240,11 @@ def test_report_names_a_prerequisite_in_either_record_format():
     assert _prerequisite_line(grid).endswith("read from `out/steady/seed_0.npz`.")
     assert "experiment `biped_steady_2ms`" in _prerequisite_line(
         {**grid, "found_at": "", "from_experiment": "biped_steady_2ms"})
+
+
+def test_side_by_side_cells_flag_what_is_over_25_percent_off():
+    from traj_gen.report import _side_cell
+
+    assert _side_cell([100.0, 110.0], 100.0) == "105.00 +- 5.00 (100.00)"
+    assert _side_cell([880.0], 390.2) == "**880.00 +- 0.00** (390.20)"
+    assert _side_cell([], 390.2) == "- (390.20)" and _side_cell([1.0], None) == "1.00 +- 0.00"

@@ -9,7 +9,8 @@ For each folder (written by traj_gen/runner.py: results.json + seed_<k>.npz) it 
       steady states add average speed, gait class, the periodicity gaps and the load each
       foot carries in its Figure 5.2 window (a column of the seed table, rows of the
       statistics and the two-footed verdict: traj_gen.analysis.foot_load);
-    * the thesis's own numbers for the same experiment (config/thesis_reference.yaml);
+    * the thesis's own numbers for the same experiment (config/thesis_reference.yaml), and a
+      side-by-side table of every experiment against them (flagged where > 25 % off);
     * the figures of the optimum (traj_gen.analysis.plots.plot_all) next to the markdown.
 All metrics come from traj_gen.analysis.summarize (definitions and thresholds:
 docs/analysis.md); nothing is recomputed here.
@@ -221,14 +222,56 @@ def _prerequisite_line(p: dict[str, Any]) -> str:
     return head + f"read from `{p.get('found_at') or '-'}`."
 
 
-def experiment_section(folder: str | Path, out_md: Path, robot: Any, plots: bool,
+def _thesis_ref(index: dict[str, Any], refs: dict[str, Any]) -> tuple[str | None, dict]:
+    ref_key = (index.get("thesis") or {}).get("reference")
+    return ref_key, (refs.get(ref_key, {}) if ref_key else {})
+
+
+DIFFERS = 0.25  # |ours - thesis| / thesis above which the side-by-side table flags a cell
+
+
+def _side_cell(values: list[float], thesis: float | None) -> str:
+    """``mean +- std (thesis)``, flagged with ``**`` when the mean is > 25 % off the thesis."""
+    if not values:
+        return "-" if thesis is None else f"- ({_fmt(thesis)})"
+    mean, _, std = _stats(values)
+    cell = f"{_fmt(mean)} +- {_fmt(std)}"
+    if thesis is None:
+        return cell
+    off = thesis != 0 and abs(mean - thesis) / abs(thesis) > DIFFERS
+    return f"**{cell}** ({_fmt(thesis)})" if off else f"{cell} ({_fmt(thesis)})"
+
+
+def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
+                 refs: dict[str, Any]) -> list[str]:
+    """One row per experiment: seeds solved of tried and the Table 6.1 / 6.2 columns, ours
+    (mean +- std over the solved seeds) with the thesis's value in brackets."""
+    lines = ["## Side by side with the thesis", "",
+             "Ours: mean +- std (population) over the solved seeds; the thesis's mean in "
+             f"brackets; **bold**: more than {100 * DIFFERS:.0f} % off the thesis (the "
+             "experiment's notes say why, or what was tried). Times in ms.", "",
+             "| experiment | seeds solved / tried | duration | air | contact | slip | "
+             "slip share [% of contact] | overshoot [deg] |",
+             "|---|---|---|---|---|---|---|---|"]
+    for index, sums in loaded:
+        _, ref = _thesis_ref(index, refs)
+        cells = [_side_cell([1e3 * s[key] for s in sums.values()],
+                            ref.get(f"{THESIS_KEYS[key]}_mean_ms")) for _, key, _ in ROWS]
+        cells.append(_side_cell([100 * s["slip_share_of_contact"] for s in sums.values()],
+                                ref.get("slip_share_of_contact_pct")))
+        turns = [s["turn_system"]["overshoot_deg"] for s in sums.values() if "turn_system" in s]
+        cells.append(_side_cell(turns, ref.get("overshoot_deg")) if turns else "-")
+        lines.append(f"| {index['experiment']} | {index['success_count']} / "
+                     f"{index['seed_count']} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def experiment_section(folder: str | Path, index: dict[str, Any], sums: dict[int, dict],
+                       out_md: Path, robot: Any, plots: bool,
                        refs: dict[str, Any]) -> list[str]:
     folder = Path(folder)
-    index = load_results(folder)
     req = index["request"]
-    sums = summaries(folder, index, robot)
-    ref_key = (index.get("thesis") or {}).get("reference")
-    ref = refs.get(ref_key, {}) if ref_key else {}
+    ref_key, ref = _thesis_ref(index, refs)
     is_turn = req.get("task") == "turn"
     lines = [f"## {index['experiment']}", "",
              f"Task `{req['task']}`, v = {req.get('target_speed')} m/s, turn "
@@ -295,10 +338,14 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
              "speed > 0.05 m/s). Thesis numbers: config/thesis_reference.yaml. The thesis "
              "prints its variance rows in ms without saying whether they are variances or "
              "standard deviations; both are given here.", ""]
+    loaded, sections = [], []
     for folder in folders:
         index = load_results(folder)
         robot_name = index["request"]["robot"]
         robot = robots.setdefault(robot_name, load_robot(robot_name))
-        lines += experiment_section(folder, out_md, robot, plots, refs)
+        sums = summaries(folder, index, robot)
+        loaded.append((index, sums))
+        sections += experiment_section(folder, index, sums, out_md, robot, plots, refs)
+    lines += side_by_side(loaded, refs) + sections
     out_md.write_text("\n".join(lines).rstrip() + "\n")
     return out_md
