@@ -166,7 +166,7 @@ class Heartbeat:
     stage: int
     eps: float
     objective: str
-    iterations: int  # so far in this stage, a retry's included
+    iterations: int  # callbacks so far in this stage (each solve's iteration 0 included)
     elapsed: float  # s since the stage began
     inf_pr: float  # the primal infeasibility of the last iteration
 
@@ -223,13 +223,13 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
     stop = should_stop or (lambda: False)
 
     pace: _PaceGuard | None = None  # the guard of the solve running now, if any
-    beat = {"stage": 0, "eps": 0.0, "objective": "", "t0": 0.0, "done": 0, "it": 0}
+    running: dict[str, Any] = {}  # the stage now solving, its start and iterations so far
 
-    def callback(it: int, _obj: float, inf: float) -> bool:
+    def callback(_it: int, _obj: float, inf: float) -> bool:
         if heartbeat is not None:
-            beat["it"] = it
-            heartbeat(Heartbeat(beat["stage"], beat["eps"], beat["objective"],
-                                beat["done"] + it, time.monotonic() - beat["t0"], inf))
+            st, running["count"] = running["stage"], running["count"] + 1
+            heartbeat(Heartbeat(st.index, st.eps, st.objective, running["count"],
+                                time.monotonic() - running["t0"], inf))
         return bool(stop()) or (pace is not None and pace.tick())
 
     for st in stages:
@@ -253,8 +253,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         results: list[Any] = []
         first_failure = ""  # why the first solve failed; reported if the retry ran
         stage_t0 = time.monotonic()
-        beat.update(stage=st.index, eps=st.eps, objective=st.objective, t0=stage_t0, done=0,
-                    it=0)
+        running.update(stage=st, t0=stage_t0, count=0)  # a retry counts on
         for attempt, (mult, use_fallback) in enumerate(attempts):
             remaining = None if deadline is None else deadline - time.monotonic()
             stage_left = None if cfg.stage_time_limit is None else (
@@ -264,8 +263,6 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             if attempt:
                 _restore(snap)
                 fallbacks += 1
-                beat["done"] += beat["it"] + 1  # the stage's iterations count on in the retry
-                beat["it"] = 0
             cap_s = _min_or_none(remaining, stage_left)
             if remaining is not None and remaining <= 0:
                 stats.append(StageStats(st.index, st.eps, st.objective, "time_limit", False, 0,
