@@ -76,6 +76,8 @@ def main() -> int:
     ap.add_argument("--settings", default="default",
                     help="the ladder to start from: default (config/solver.yaml) or a "
                          "bench/settings/<name>.yaml, e.g. legacy")
+    ap.add_argument("--coarse", default=None,
+                    help="seeding.coarse over config/solver.yaml's (YAML: {divisor: 4})")
     ap.add_argument("--final-eps", type=float, default=1e-4)
     ap.add_argument("--stage-limit", type=float, default=None, help="s per stage")
     ap.add_argument("--tag", default="")
@@ -85,6 +87,7 @@ def main() -> int:
 
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.backends import get_backend
+    from traj_gen.optimize.coarse_start import CoarseStart
     from traj_gen.optimize.ladder import LadderConfig
     from traj_gen.optimize.planner import PlannerSettings, merge_settings, plan
     from traj_gen.request import PlanRequest
@@ -101,13 +104,16 @@ def main() -> int:
     over = yaml.safe_load(a.ladder) or {}
     ladder = LadderConfig.from_dict(merge_settings(start, over))
     settings = replace(base, ladder=replace(ladder, stage_time_limit=a.stage_limit))
+    if a.coarse is not None:
+        settings = replace(settings, coarse=CoarseStart.from_dict(yaml.safe_load(a.coarse)))
     backend = _Tracing(get_backend("casadi"))
     t0 = time.perf_counter()
-    ok, msg, stages, timings = False, "", [], {}
+    ok, msg, stages, timings, coarse = False, "", [], {}, None
     try:
         traj = plan(req, progress=lambda s: print(_line(s), flush=True), settings=settings,
                     backend=backend)
         ok, stages, timings = True, traj.stages, traj.request.get("timings", {})
+        coarse = traj.request.get("coarse_start")
         msg = f"verified={traj.verification['passed']}"
         if a.save:
             traj.save(a.save)
@@ -116,6 +122,10 @@ def main() -> int:
         stages, timings = (exc.attempts[0].stages if exc.attempts else []), exc.timings
     iterations = sum(s.iterations for s in stages)
     ladder_s = sum(s.wall_time for s in stages)
+    coarse_s = timings.get("coarse_build_s", 0.0) + timings.get("coarse_ladder_s", 0.0)
+    if coarse_s:
+        print(f"coarse start: {coarse_s:.1f} s (build {timings.get('coarse_build_s', 0):.1f} s"
+              f", {coarse['iterations'] if coarse else '?'} iterations)", flush=True)
     print(f"RESULT {a.tag}: {a.robot} {a.task} N={a.nodes} seed {a.seed}: ok={ok}, ladder "
           f"{ladder_s:.1f} s, {iterations} iterations, {1e3 * ladder_s / max(iterations, 1):.0f}"
           f" ms/iteration, prepare {timings.get('prepare_s', 0):.1f} s; {msg}", flush=True)
@@ -124,7 +134,7 @@ def main() -> int:
         fh.write(json.dumps({
             "tag": a.tag, "args": vars(a), "ok": ok, "ladder_s": ladder_s,
             "iterations": iterations, "wall_s": time.perf_counter() - t0, "message": msg,
-            "loadavg": os.getloadavg(), "timings": timings,
+            "loadavg": os.getloadavg(), "timings": timings, "coarse_start": coarse,
             "stages": [asdict(s) for s in stages], "traces": backend.traces}, default=str)
             + "\n")
     return 0 if ok else 1

@@ -56,7 +56,8 @@ def stage_printer(label: str, t0: float,
 
 def format_heartbeat(h: Heartbeat) -> str:
     """A running stage as one line, in the columns of format_stage."""
-    return (f"stage {h.stage}  eps {h.eps:8.1e}  {h.objective:<10s} running    "
+    mesh = f"{h.mesh}: " if h.mesh else ""
+    return (f"{mesh}stage {h.stage}  eps {h.eps:8.1e}  {h.objective:<10s} running    "
             f"iter {h.iterations:5d}  inf_pr {h.inf_pr:8.1e}  {h.elapsed:6.1f} s in the stage")
 
 

@@ -21,7 +21,7 @@ import numpy as np
 import pyomo.environ as pe
 
 from traj_gen.errors import InvalidRequest
-from traj_gen.optimize.seeding import _set
+from traj_gen.optimize.seeding import set_within_bounds
 
 if TYPE_CHECKING:
     from traj_gen.optimize.problem import Problem
@@ -101,11 +101,12 @@ class ConeFriction:
         for n in m.N:
             for f in m.F:
                 vx, vy = v_sum[n, f]
-                _set(m.fr_sv[n, f], min(math.hypot(vx, vy), SLACK_BOUND))
-                _set(m.fr_th[n, f], math.atan2(-vy, -vx))  # numpy-side, never in the NLP
+                set_within_bounds(m.fr_sv[n, f], min(math.hypot(vx, vy), SLACK_BOUND))
+                # numpy-side, never in the NLP
+                set_within_bounds(m.fr_th[n, f], math.atan2(-vy, -vx))
                 lz = m.grf[n, f, 2].value
-                _set(m.fr_lt[n, f], 0.5 * problem.spec.mu * lz)
-                _set(m.fr_fs[n, f], 0.5 * problem.spec.mu * lz)
+                set_within_bounds(m.fr_lt[n, f], 0.5 * problem.spec.mu * lz)
+                set_within_bounds(m.fr_fs[n, f], 0.5 * problem.spec.mu * lz)
 
     def extras(self, problem: Problem) -> dict[str, np.ndarray]:
         bw = problem.bw
@@ -193,9 +194,9 @@ class PyramidFriction:
             for f in m.F:
                 vel = v_sum[n, f]
                 gamma = float(np.max(np.abs(vel)))
-                _set(m.fr_gamma[n, f], min(gamma, SLACK_BOUND))
+                set_within_bounds(m.fr_gamma[n, f], min(gamma, SLACK_BOUND))
                 for d in m.D4:
-                    _set(m.fr_ds[n, f, d], min(gamma + float(PYRAMID_D[d] @ vel),
+                    set_within_bounds(m.fr_ds[n, f, d], min(gamma + float(PYRAMID_D[d] @ vel),
                                                    SLACK_BOUND))
 
     def extras(self, problem: Problem) -> dict[str, np.ndarray]:

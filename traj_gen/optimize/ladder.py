@@ -169,6 +169,7 @@ class Heartbeat:
     iterations: int  # callbacks so far in this stage (each solve's iteration 0 included)
     elapsed: float  # s since the stage began
     inf_pr: float  # the primal infeasibility of the last iteration
+    mesh: str = ""  # which mesh solves, when a plan solves more than one ("coarse N=25")
 
 
 @dataclass

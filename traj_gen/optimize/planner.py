@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from traj_gen.errors import Cancelled, SolveFailed
 from traj_gen.optimize.backends.base import Backend
+from traj_gen.optimize.coarse_start import CoarseStart, interpolate_solution
 from traj_gen.optimize.extract import extract_trajectory, node_extras, stage_history
-from traj_gen.optimize.ladder import Heartbeat, LadderConfig, run_ladder
+from traj_gen.optimize.ladder import Heartbeat, LadderConfig, run_ladder, with_final_eps
 from traj_gen.optimize.problem import Problem, ProblemSpec
 from traj_gen.optimize.seeding import seed_problem
 from traj_gen.optimize.settings import solver_settings
@@ -39,28 +40,28 @@ class PlannerSettings:
     seeding: str = "consistent"
     rate_range: float = 1.0
     verify: VerifyTolerances = field(default_factory=VerifyTolerances)
+    coarse: CoarseStart = field(default_factory=CoarseStart)
 
     @classmethod
     def load(cls, overrides: dict[str, Any] | None = None, robot: str | None = None,
              task: str | None = None) -> PlannerSettings:
         """config/solver.yaml with ``overrides`` over its top-level sections; for ``robot``,
-        its ``robots.<robot>.ladder`` section is merged over the ladder, then for ``task``
-        its ``tasks.<task>.ladder`` (a setting measured to help one robot or task and hurt
-        another lives there, not in the ladder itself)."""
+        its ``robots.<robot>.ladder`` and ``.seeding`` sections are merged over the ladder
+        and the seeding, then for ``task`` its ``tasks.<task>`` ones (a setting measured to
+        help one robot or task and hurt another lives there, not in the defaults)."""
         data = solver_settings()
         data.update(overrides or {})
         ladder = dict(data.get("ladder") or {})
-        robots = data.get("robots") or {}
-        if robot is not None and robot in robots:
-            ladder = merge_settings(ladder, (robots[robot] or {}).get("ladder") or {})
-        tasks = data.get("tasks") or {}
-        if task is not None and task in tasks:
-            ladder = merge_settings(ladder, (tasks[task] or {}).get("ladder") or {})
         seeding = dict(data.get("seeding") or {})
+        for group, name in (("robots", robot), ("tasks", task)):
+            section = (data.get(group) or {}).get(name) or {} if name is not None else {}
+            ladder = merge_settings(ladder, section.get("ladder") or {})
+            seeding = merge_settings(seeding, section.get("seeding") or {})
         return cls(ladder=LadderConfig.from_dict(ladder),
                    seeding=str(seeding.get("strategy", "consistent")),
                    rate_range=float(seeding.get("rate_range", 1.0)),
-                   verify=VerifyTolerances.from_dict(data.get("verify")))
+                   verify=VerifyTolerances.from_dict(data.get("verify")),
+                   coarse=CoarseStart.from_dict(seeding.get("coarse")))
 
 
 def merge_settings(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -129,11 +130,19 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     size.setdefault("complementarities", len(problem.complementarity_constraints()))
     lap("problem_size_s")
 
+    coarse = _CoarseMesh.build(request, settings, problem.robot)
+    lap("coarse_build_s")
+
     attempts: list[SeedAttempt] = []
     for seed in request.seeds[: request.max_seed_attempts]:
         if stop():
             raise Cancelled("stopped before seeding")
         seed_problem(problem, seed, settings.seeding, settings.rate_range)
+        coarse_record = None
+        if coarse is not None:
+            coarse_record = coarse.start(problem, seed, cfg, should_stop=should_stop,
+                                         deadline=deadline, heartbeat=heartbeat)
+            lap("coarse_ladder_s")
         history: list[dict[str, Any]] = []
 
         def on_stage(stage: StageStats, history: list[dict[str, Any]] = history) -> None:
@@ -154,7 +163,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
             continue
         req = {**request.to_dict(), "seed_used": seed, "horizon": problem.spec.horizon,
                "hip_limit": problem.robot.hip_limit,
-               "seeding": settings.seeding, "task_params": params.__dict__,
+               "seeding": settings.seeding, "coarse_start": coarse_record,
+               "task_params": params.__dict__,
                "fallbacks": result.fallbacks, "elapsed_s": time.monotonic() - t_start,
                "timings": timings}
         traj = extract_trajectory(problem, task.name, req, result.stages, size)
@@ -174,6 +184,50 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     tried = ", ".join(a.message for a in attempts) or "no seed tried"
     raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts,
                       timings=timings, problem_size=size)
+
+
+class _CoarseMesh:
+    """The coarse problem of one plan (coarse_start.py): built once, solved once per seed."""
+
+    def __init__(self, problem: Problem, backend: Backend, settings: PlannerSettings) -> None:
+        self.problem, self.backend, self.settings = problem, backend, settings
+
+    @classmethod
+    def build(cls, request: PlanRequest, settings: PlannerSettings,
+              robot: Any) -> _CoarseMesh | None:
+        """None when the settings ask for no coarse start or the mesh would be too small."""
+        from traj_gen.optimize.backends import get_backend
+
+        nodes = settings.coarse.nodes(request.nodes)
+        if nodes is None or nodes >= request.nodes:
+            return None
+        problem, _task, _params = build_problem(replace(request, nodes=nodes), robot)
+        backend = get_backend(request.backend)
+        backend.prepare(problem.m)
+        return cls(problem, backend, settings)
+
+    def start(self, fine: Problem, seed: int, cfg: LadderConfig, *,
+              should_stop: Callable[[], bool] | None, deadline: float | None,
+              heartbeat: Callable[[Heartbeat], None] | None) -> dict[str, Any]:
+        """Seed and solve the coarse ladder, and interpolate its point into ``fine`` if it
+        succeeded (else ``fine`` keeps its own seeding). Returns what happened, for the
+        trajectory's request record."""
+        s = self.settings
+        seed_problem(self.problem, seed, s.seeding, s.rate_range)
+        mesh = f"coarse N={self.problem.N}"
+        beat = None if heartbeat is None else (
+            lambda h: heartbeat(replace(h, mesh=mesh)))
+        t0 = time.monotonic()
+        result = run_ladder(self.problem, self.backend, with_final_eps(cfg, s.coarse.until_eps),
+                            should_stop=should_stop, deadline=deadline, seed=seed,
+                            heartbeat=beat)
+        if result.success:
+            interpolate_solution(fine, self.problem)
+        return {"nodes": self.problem.N, "until_eps": s.coarse.until_eps,
+                "used": result.success, "message": result.message,
+                "wall_time_s": time.monotonic() - t0,
+                "iterations": sum(st.iterations for st in result.stages),
+                "stages": [asdict(st) for st in result.stages]}
 
 
 class _Laps:

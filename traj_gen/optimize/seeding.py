@@ -17,7 +17,7 @@ are 0.01 (in BW and stall torques).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,7 +30,7 @@ STRATEGIES = ("uniform", "consistent")
 SMALL = 0.01
 
 
-def _set(var, value: float) -> None:
+def set_within_bounds(var: Any, value: float) -> None:
     """Set an initial value inside the variable's bounds; fixed variables (task conditions)
     keep their value."""
     if var.fixed:
@@ -80,20 +80,20 @@ def seed_problem(problem: Problem, seed: int, strategy: str = "consistent",
     dq0 = np.vstack([dq_start, dq[:-1, 2, :]])
 
     for n in range(N):
-        _set(m.hs[n], 1.0)
+        set_within_bounds(m.hs[n], 1.0)
         if n > 0:
-            _set(m.tt0[n], float(t0[n]))
+            set_within_bounds(m.tt0[n], float(t0[n]))
         for j in range(3):
-            _set(m.tt[n, j + 1], float(tc[n, j]))
+            set_within_bounds(m.tt[n, j + 1], float(tc[n, j]))
             for i in range(nq):
-                _set(m.q[n, j + 1, i], float(q[n, j, i]))
-                _set(m.dq[n, j + 1, i], float(dq[n, j, i]))
-                _set(m.ddq[n, j + 1, i], float(ddq[n, j, i]))
+                set_within_bounds(m.q[n, j + 1, i], float(q[n, j, i]))
+                set_within_bounds(m.dq[n, j + 1, i], float(dq[n, j, i]))
+                set_within_bounds(m.ddq[n, j + 1, i], float(ddq[n, j, i]))
         for i in range(nq):
-            _set(m.q0[n, i], float(q0[n, i]))
-            _set(m.dq0[n, i], float(dq0[n, i]))
+            set_within_bounds(m.q0[n, i], float(q0[n, i]))
+            set_within_bounds(m.dq0[n, i], float(dq0[n, i]))
     for v in list(m.taus.values()) + list(m.grf.values()):
-        _set(v, SMALL)
+        set_within_bounds(v, SMALL)
 
     # Slacks consistent with the states (computed in numpy, never through the NLP).
     fns = problem.robot.functions("numpy")
@@ -104,6 +104,6 @@ def seed_problem(problem: Problem, seed: int, strategy: str = "consistent",
             pos = np.asarray(fns.foot_positions(q[n, j]), dtype=float)
             vel = np.asarray(fns.foot_velocities(q[n, j], dq[n, j]), dtype=float)
             for f in range(nf):
-                _set(m.rho[n, j + 1, f], float(pos[3 * f + 2]))
+                set_within_bounds(m.rho[n, j + 1, f], float(pos[3 * f + 2]))
                 v_sum[n, f] += vel[3 * f: 3 * f + 2]
     problem.friction.seed(problem, v_sum)

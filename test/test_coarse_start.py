@@ -1,0 +1,100 @@
+"""The coarse start (optimize/coarse_start.py): the interpolation onto the full mesh, the
+settings' validation, and a real plan that uses it and still verifies."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from traj_gen.optimize.coarse_start import CoarseStart, interpolate_solution
+from traj_gen.optimize.collocation import RADAU_C
+from traj_gen.optimize.planner import PlannerSettings, plan
+from traj_gen.optimize.problem import Problem, ProblemSpec
+from traj_gen.request import PlanRequest
+
+
+@pytest.fixture(scope="module")
+def robot():
+    from traj_gen.model import load_robot
+
+    return load_robot("monopod")
+
+
+def _request(nodes: int) -> PlanRequest:
+    return PlanRequest(friction="cone", mu=0.2, nodes=nodes, seeds=[0], max_seed_attempts=1,
+                       final_eps=1e-2, backend="casadi", target_speed=1.0)
+
+
+def test_a_straight_line_is_interpolated_exactly_and_torques_follow_their_node(robot):
+    # No task: nothing fixed but the clock, so every value written is the one read back.
+    coarse = Problem(robot, ProblemSpec(nodes=6, horizon=0.6))
+    fine = Problem(robot, ProblemSpec(nodes=12, horizon=0.6))
+    mc = coarse.m
+    lo, hi = (np.array([robot.bounds[c][k] for c in robot.coordinates]) for k in (0, 1))
+    qa, slope = 0.5 * (lo + hi), 0.1 * (hi - lo)  # stays inside the bounds over 0.6 s
+    # Uneven steps (same horizon) and distinct torques per coarse node, to see where each
+    # value lands.
+    steps = [1.0 + 0.3 * (-1) ** n for n in mc.N]
+    t = 0.0
+    for n in mc.N:
+        h = coarse.h_nominal * steps[n]
+        mc.hs[n].set_value(steps[n])
+        mc.taus[n, 0].set_value(0.1 * (n + 1))
+        for i in mc.Q:
+            mc.q0[n, i].set_value(qa[i] + slope[i] * t)
+            mc.dq0[n, i].set_value(slope[i])
+        for j, c in zip(mc.J, RADAU_C, strict=True):
+            mc.tt[n, j].set_value(t + c * h)
+            for i in mc.Q:
+                mc.q[n, j, i].set_value(qa[i] + slope[i] * (t + c * h))
+                mc.dq[n, j, i].set_value(slope[i])
+                mc.ddq[n, j, i].set_value(0.0)
+        t += h
+
+    interpolate_solution(fine, coarse)
+    mf = fine.m
+    hs = fine.values(mf.hs)
+    assert np.allclose(hs, np.repeat(steps, 2))
+    assert fine.h_nominal * hs.sum() == pytest.approx(t)  # the horizon is kept
+    tt = fine.values(mf.tt)
+    q = fine.values(mf.q)
+    assert np.allclose(q, qa + slope * tt[..., None], atol=1e-9)
+    assert np.allclose(fine.values(mf.dq), slope)
+    assert np.allclose(fine.values(mf.q0)[1:], q[:-1, -1, :])  # continuity (3.29)
+    assert np.allclose(fine.values(mf.taus)[:, 0], np.repeat([0.1 * (n + 1) for n in mc.N], 2))
+
+
+def test_coarse_settings_name_the_bad_field():
+    assert CoarseStart().nodes(100) is None  # off by default
+    assert CoarseStart(divisor=4).nodes(100) == 25
+    assert CoarseStart(divisor=4).nodes(30) is None  # 8 nodes < min_nodes 10
+    with pytest.raises(ValueError, match=r"seeding\.coarse: unknown options"):
+        CoarseStart.from_dict({"divsor": 4})
+    with pytest.raises(ValueError, match=r"seeding\.coarse\.until_eps"):
+        CoarseStart.from_dict({"divisor": 4, "until_eps": 0})
+
+
+def test_a_plan_from_a_coarse_start_verifies_and_records_it(robot):
+    base = PlannerSettings.load(robot="monopod", task="monopod-hop")
+    settings = replace(base, coarse=CoarseStart(divisor=2, min_nodes=6))
+    traj = plan(_request(14), settings=settings, robot=robot)
+    assert traj.verification["passed"], traj.verification["failed"]
+    record = traj.request["coarse_start"]
+    assert record["nodes"] == 7 and record["used"], record
+    assert record["iterations"] > 0 and len(record["stages"]) == 1  # stage 0 only
+    assert {"coarse_build_s", "coarse_ladder_s"} <= set(traj.request["timings"])
+
+
+def test_a_robot_or_task_section_sets_its_own_coarse_start():
+    over = {"robots": {"biped": {"seeding": {"coarse": {"divisor": 4}}}},
+            "tasks": {"turn": {"seeding": {"coarse": {"until_eps": 10.0}}}}}
+    assert PlannerSettings.load(over, robot="biped").coarse == CoarseStart(divisor=4)
+    assert PlannerSettings.load(over, robot="biped", task="turn").coarse == CoarseStart(
+        divisor=4, until_eps=10.0)
+    assert PlannerSettings.load(over, robot="monopod").coarse.divisor == 0

@@ -1,0 +1,165 @@
+"""A coarse start: the first stages of the ladder solved on a mesh of N / divisor nodes, then
+interpolated onto the full mesh as the initial guess of its ladder.
+
+Why: stage 0 (J_initialize, eps 1000) is a feasibility problem whose iterations are mostly
+degenerate (median primal step 0.002-0.009 on the biped at N = 100, 600-1000 iterations, a
+quarter to a half of a plan; bench/findings.md). The same problem on a quarter of the nodes
+costs a quarter per iteration, and its feasible point, interpolated, leaves the full stage 0
+only the interpolation error to remove.
+
+The interpolation, for a coarse solution with steps hs_c (in units of its own hM = T / Nc):
+    fine node n lies in coarse node c(n) = floor(n Nc / N), and hs[n] = hs_c[c(n)], so every
+    coarse step is split into N / Nc equal fine steps and the horizon is kept;
+    q, dq, ddq at the fine collocation times: piecewise linear in time through the coarse
+    samples (the node start q0 and the three collocation points of every node);
+    foot heights rho: recomputed from the interpolated q (as seeding does);
+    every other node-indexed variable (torques, GRFs, friction slacks): the value of c(n).
+What it does not do: the interpolated point satisfies neither the collocation equations nor
+the dynamics exactly (linear, not cubic, between samples); the full ladder starts at stage 0
+to restore them, so the method (the thesis's ladder on the thesis's mesh) is unchanged. The
+random seed enters through the coarse problem's seeding, so a seed reaches another local
+optimum than without the coarse start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pyomo.environ as pe
+
+from traj_gen.optimize.collocation import RADAU_C
+from traj_gen.optimize.seeding import set_within_bounds
+
+if TYPE_CHECKING:
+    from traj_gen.optimize.problem import Problem
+
+# Solved by interpolation or from the interpolated states, not copied.
+_STATE_VARS = ("q", "dq", "ddq", "q0", "dq0", "tt", "tt0", "hs", "rho")
+
+
+@dataclass(frozen=True)
+class CoarseStart:
+    """``divisor``: the coarse mesh has round(N / divisor) nodes (0 or 1: off).
+    ``until_eps``: the coarse ladder runs down to this eps (1000: stage 0 only).
+    ``min_nodes``: no coarse start when the coarse mesh would have fewer nodes."""
+
+    divisor: int = 0
+    until_eps: float = 1000.0
+    min_nodes: int = 10
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any] | None) -> CoarseStart:
+        data = dict(data or {})
+        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ValueError(f"seeding.coarse: unknown options {unknown}; allowed: "
+                             f"{sorted(cls.__dataclass_fields__)}")
+        start = cls(divisor=int(data.get("divisor", 0)),
+                    until_eps=float(data.get("until_eps", 1000.0)),
+                    min_nodes=int(data.get("min_nodes", 10)))
+        if start.divisor < 0:
+            raise ValueError(f"seeding.coarse.divisor: allowed 0 (off) or >= 2, got "
+                             f"{start.divisor}")
+        if start.until_eps <= 0:
+            raise ValueError(f"seeding.coarse.until_eps: allowed > 0, got {start.until_eps}")
+        return start
+
+    def nodes(self, full_nodes: int) -> int | None:
+        """The coarse mesh's node count for a full mesh of ``full_nodes``, or None (off)."""
+        if self.divisor <= 1:
+            return None
+        coarse = round(full_nodes / self.divisor)
+        return coarse if coarse >= self.min_nodes else None
+
+
+def interpolate_solution(fine: Problem, coarse: Problem) -> None:
+    """Write the coarse problem's current point into the fine problem's variables (module
+    docstring). Fixed variables (task conditions) keep their values."""
+    if fine.nq != coarse.nq or fine.n_feet != coarse.n_feet:
+        raise ValueError("coarse and fine problems are of different robots")
+    mf, mc = fine.m, coarse.m
+    N, Nc, nq = fine.N, coarse.N, fine.nq
+    owner = (np.arange(N) * Nc) // N  # c(n)
+
+    hs_c = coarse.values(mc.hs)
+    t_samples, q_s, dq_s, ddq_s = _coarse_samples(coarse)
+
+    hs = hs_c[owner]
+    h = fine.h_nominal * hs
+    t0 = np.concatenate([[0.0], np.cumsum(h)[:-1]])
+    tc = t0[:, None] + h[:, None] * RADAU_C[None, :]
+
+    def at(times: np.ndarray, samples: np.ndarray) -> np.ndarray:
+        flat = times.reshape(-1)
+        out = np.stack([np.interp(flat, t_samples, samples[:, i]) for i in range(nq)], -1)
+        return out.reshape(*times.shape, nq)
+
+    q, dq, ddq = at(tc, q_s), at(tc, dq_s), at(tc, ddq_s)
+    q0, dq0 = at(t0, q_s), at(t0, dq_s)
+    for n in range(N):
+        set_within_bounds(mf.hs[n], float(hs[n]))
+        set_within_bounds(mf.tt0[n], float(t0[n]))
+        for j in range(3):
+            set_within_bounds(mf.tt[n, j + 1], float(tc[n, j]))
+            for i in range(nq):
+                set_within_bounds(mf.q[n, j + 1, i], float(q[n, j, i]))
+                set_within_bounds(mf.dq[n, j + 1, i], float(dq[n, j, i]))
+                set_within_bounds(mf.ddq[n, j + 1, i], float(ddq[n, j, i]))
+        for i in range(nq):
+            set_within_bounds(mf.q0[n, i], float(q0[n, i]))
+            set_within_bounds(mf.dq0[n, i], float(dq0[n, i]))
+
+    fns = fine.robot.functions("numpy")
+    for n in range(N):
+        for j in range(3):
+            pos = np.asarray(fns.foot_positions(q[n, j]), dtype=float)
+            for f in range(fine.n_feet):
+                set_within_bounds(mf.rho[n, j + 1, f], float(pos[3 * f + 2]))
+
+    for fine_var in mf.component_objects(pe.Var, descend_into=True):
+        name = fine_var.local_name
+        if name in _STATE_VARS:
+            continue
+        coarse_var = mc.find_component(fine_var.name)
+        if coarse_var is None:
+            continue
+        _copy_by_owner(fine_var, coarse_var, mf.N, owner)
+
+
+def _coarse_samples(coarse: Problem) -> tuple[np.ndarray, ...]:
+    """Times (S,) and q, dq, ddq (S, nq) at the coarse solution's samples in time order: the
+    clock start, then the three collocation points of every node (point 3 is the next
+    node's start, 3.29-3.30)."""
+    m = coarse.m
+    N, nq = coarse.N, coarse.nq
+    tt = coarse.values(m.tt).reshape(N, 3)
+    q = coarse.values(m.q).reshape(N, 3, nq)
+    dq = coarse.values(m.dq).reshape(N, 3, nq)
+    ddq = coarse.values(m.ddq).reshape(N, 3, nq)
+    q0 = coarse.values(m.q0).reshape(N, nq)[:1]
+    dq0 = coarse.values(m.dq0).reshape(N, nq)[:1]
+    times = np.concatenate([[0.0], tt.reshape(-1)])
+    return (times, np.vstack([q0, q.reshape(-1, nq)]), np.vstack([dq0, dq.reshape(-1, nq)]),
+            np.vstack([ddq[:1, 0, :], ddq.reshape(-1, nq)]))
+
+
+def _copy_by_owner(fine_var: Any, coarse_var: Any, node_set: Any, owner: np.ndarray) -> None:
+    """fine_var[n, rest] = coarse_var[c(n), rest] for a variable indexed by the node set
+    first; an unindexed variable, or one indexed otherwise, is copied index by index."""
+    node_indexed = fine_var.is_indexed() and (
+        fine_var.index_set() is node_set
+        or node_set in list(getattr(fine_var.index_set(), "subsets", lambda: [])()))
+    for index, var in fine_var.items():
+        if node_indexed:
+            key = (int(owner[index[0] if isinstance(index, tuple) else index]),
+                   *(index[1:] if isinstance(index, tuple) else ()))
+            key = key[0] if len(key) == 1 else key
+        else:
+            key = index
+        if key not in coarse_var:
+            continue
+        value = coarse_var[key].value
+        if value is not None:
+            set_within_bounds(var, float(value))
