@@ -78,6 +78,8 @@ def test_coarse_settings_name_the_bad_field():
         CoarseStart.from_dict({"divsor": 4})
     with pytest.raises(ValueError, match=r"seeding\.coarse\.until_eps"):
         CoarseStart.from_dict({"divisor": 4, "until_eps": 0})
+    with pytest.raises(ValueError, match=r"fine_ladder: allowed \['restart', 'continue'\]"):
+        CoarseStart.from_dict({"divisor": 4, "fine_ladder": "skip"})
 
 
 def test_a_plan_from_a_coarse_start_verifies_and_records_it(robot):
@@ -89,6 +91,19 @@ def test_a_plan_from_a_coarse_start_verifies_and_records_it(robot):
     assert record["nodes"] == 7 and record["used"], record
     assert record["iterations"] > 0 and len(record["stages"]) == 1  # stage 0 only
     assert {"coarse_build_s", "coarse_ladder_s"} <= set(traj.request["timings"])
+    assert [st.index for st in traj.stages] == list(range(len(traj.stages)))  # restarted
+
+
+def test_a_continued_ladder_solves_only_the_stages_after_the_coarse_ones(robot):
+    base = PlannerSettings.load(robot="monopod", task="monopod-hop")
+    settings = replace(base, coarse=CoarseStart(divisor=2, min_nodes=6, until_eps=10.0,
+                                                fine_ladder="continue"))
+    traj = plan(_request(14), settings=settings, robot=robot)
+    assert traj.verification["passed"], traj.verification["failed"]
+    record = traj.request["coarse_start"]
+    assert [st["eps"] for st in record["stages"]] == [1000.0, 100.0, 10.0]
+    assert [st.eps for st in traj.stages] == pytest.approx([1.0, 0.1, 0.01])
+    assert traj.stages[0].index == record["fine_first_stage"] == 3
 
 
 def test_a_robot_or_task_section_sets_its_own_coarse_start():

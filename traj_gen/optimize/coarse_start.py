@@ -37,16 +37,20 @@ if TYPE_CHECKING:
 
 # Solved by interpolation or from the interpolated states, not copied.
 _STATE_VARS = ("q", "dq", "ddq", "q0", "dq0", "tt", "tt0", "hs", "rho")
+FINE_LADDERS = ("restart", "continue")
 
 
 @dataclass(frozen=True)
 class CoarseStart:
     """``divisor``: the coarse mesh has round(N / divisor) nodes (0 or 1: off).
     ``until_eps``: the coarse ladder runs down to this eps (1000: stage 0 only).
+    ``fine_ladder``: "restart" runs the full ladder on the fine mesh from stage 0;
+    "continue" runs only the stages after ``until_eps`` there (the first one cold).
     ``min_nodes``: no coarse start when the coarse mesh would have fewer nodes."""
 
     divisor: int = 0
     until_eps: float = 1000.0
+    fine_ladder: str = "restart"
     min_nodes: int = 10
 
     @classmethod
@@ -58,7 +62,11 @@ class CoarseStart:
                              f"{sorted(cls.__dataclass_fields__)}")
         start = cls(divisor=int(data.get("divisor", 0)),
                     until_eps=float(data.get("until_eps", 1000.0)),
+                    fine_ladder=str(data.get("fine_ladder", "restart")),
                     min_nodes=int(data.get("min_nodes", 10)))
+        if start.fine_ladder not in FINE_LADDERS:
+            raise ValueError(f"seeding.coarse.fine_ladder: allowed {list(FINE_LADDERS)}, got "
+                             f"{start.fine_ladder!r}")
         if start.divisor < 0:
             raise ValueError(f"seeding.coarse.divisor: allowed 0 (off) or >= 2, got "
                              f"{start.divisor}")

@@ -210,15 +210,21 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                progress: Callable[[StageStats], None] | None = None,
                should_stop: Callable[[], bool] | None = None,
                deadline: float | None = None, seed: int | None = None,
-               heartbeat: Callable[[Heartbeat], None] | None = None) -> LadderResult:
-    """Run every stage on an already seeded and prepared problem. Raises Cancelled.
+               heartbeat: Callable[[Heartbeat], None] | None = None,
+               first_stage: int = 0, t_max: float | None = None) -> LadderResult:
+    """Run the stages from ``first_stage`` on an already seeded and prepared problem.
+    Raises Cancelled.
 
     ``heartbeat`` is called after every Ipopt iteration (backends with an iteration
-    callback): the caller throttles it (progress_format.heartbeat_printer)."""
-    stages = schedule(cfg)
+    callback): the caller throttles it (progress_format.heartbeat_printer). ``t_max``: the
+    duration (3.39) caps a first torque stage with, when the stage before it was solved
+    elsewhere (a coarse start); None: the current point's."""
+    stages = schedule(cfg)[first_stage:]
+    if not stages:
+        raise ValueError(f"first_stage {first_stage}: the ladder has "
+                         f"{len(schedule(cfg))} stages")
     stats: list[StageStats] = []
     warm: WarmStart | None = None
-    t_max: float | None = None
     fallbacks = 0
     name = getattr(backend, "name", "")
     stop = should_stop or (lambda: False)
