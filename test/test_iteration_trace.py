@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 
+import numpy as np
 import pyomo.environ as pe
 import pytest
 
@@ -14,7 +15,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from traj_gen.optimize.backends import SolveOptions, get_backend
 from traj_gen.optimize.backends.base import TRACE_KEYS
-from traj_gen.optimize.backends.solver_log import factorizations_per_iteration
+from traj_gen.optimize.backends.solver_log import (
+    factorizations_per_iteration,
+    pivot_tolerance_per_iteration,
+)
 from traj_gen.optimize.iteration_profile import summarize
 from traj_gen.optimize.ladder import LadderConfig, Stage
 
@@ -62,6 +66,18 @@ def test_factorization_counts_per_iteration_from_the_journal() -> None:
             "Number of trial factorizations performed: 1\n"  # a second-order correction
             "*** Beginning Iteration 2 from the following point:\n")
     assert factorizations_per_iteration(text) == [1, 4, 0]
+
+
+def test_pivot_tolerance_per_iteration_from_the_journal() -> None:
+    text = ("*** Beginning Iteration 0 from the following point:\n"
+            "*** Beginning Iteration 1 from the following point:\n"
+            "Asking augmented system solver to improve quality of its solutions.\n"
+            "Increasing pivot tolerance for MUMPS from 1.00e-06 to 1.00e-03.\n"
+            "*** Beginning Iteration 2 from the following point:\n"
+            "*** Beginning Iteration 3 from the following point:\n"
+            "Increasing pivot tolerance for MUMPS from 1.00e-03 to 3.16e-02.\n")
+    values = pivot_tolerance_per_iteration(text)
+    assert np.isnan(values[0]) and values[1:] == [1e-3, 1e-3, 3.16e-2]
 
 
 def test_profile_summarizes_the_steps_not_the_start() -> None:

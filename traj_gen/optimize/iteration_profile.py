@@ -21,7 +21,7 @@ SHORT_STEP = 1e-2
 
 PROFILE_KEYS = ("ms_per_iteration", "ms_per_iteration_p90", "factorizations_per_iteration",
                 "regularized_share", "max_lg_rg", "max_lg_mu", "median_alpha_pr",
-                "degenerate_share", "degenerate_time_share")
+                "degenerate_share", "degenerate_time_share", "max_pivtol")
 
 
 def summarize(traces: Iterable[dict[str, list[float]]]) -> dict[str, float]:
@@ -39,6 +39,7 @@ def summarize(traces: Iterable[dict[str, list[float]]]) -> dict[str, float]:
     mu = np.asarray(cols.get("mu", []), dtype=float)
     alpha = np.asarray(cols.get("alpha_pr", []), dtype=float)
     fact = np.asarray(cols.get("factorizations", []), dtype=float)
+    pivtol = np.asarray(cols.get("pivtol", []), dtype=float)
     degenerate = np.zeros(t.size, dtype=bool)
     if fact.size == t.size:
         degenerate |= np.nan_to_num(fact) > MAX_HEALTHY_FACTORIZATIONS
@@ -55,6 +56,8 @@ def summarize(traces: Iterable[dict[str, list[float]]]) -> dict[str, float]:
         "median_alpha_pr": float(np.median(alpha)) if alpha.size else math.nan,
         "degenerate_share": float(np.mean(degenerate)),
         "degenerate_time_share": float(np.sum(t[degenerate]) / total) if total > 0 else 0.0,
+        # None: Ipopt never raised MUMPS's pivot tolerance (solver_log.py)
+        "max_pivtol": float(np.nanmax(pivtol)) if np.isfinite(pivtol).any() else None,
     }
     # JSON (npz metadata, MCAP, bench records) has no NaN or infinity: unknown keys are left out.
     return {k: v for k, v in profile.items() if v is not None and math.isfinite(v)}

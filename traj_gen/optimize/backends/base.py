@@ -58,7 +58,7 @@ def map_ipopt_status(raw: str) -> str:
 # inertia was right at once), the primal and dual step sizes, the infeasibilities and the
 # number of KKT factorizations (each inertia correction costs one more).
 TRACE_KEYS = ("time", "mu", "regularization", "alpha_pr", "alpha_du", "inf_pr", "inf_du",
-              "factorizations")
+              "factorizations", "pivtol")
 
 IterationCallback = Callable[[int, float, float], "bool | None"]
 

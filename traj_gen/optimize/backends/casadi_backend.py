@@ -38,7 +38,11 @@ from traj_gen.optimize.backends.base import (
     violations_from_values,
 )
 from traj_gen.optimize.backends.pyomo_converter import CasadiNLP, convert
-from traj_gen.optimize.backends.solver_log import factorizations_per_iteration, parse_solver_log
+from traj_gen.optimize.backends.solver_log import (
+    factorizations_per_iteration,
+    parse_solver_log,
+    pivot_tolerance_per_iteration,
+)
 from traj_gen.optimize.backends.templated_converter import convert_templated
 
 log = logging.getLogger(__name__)
@@ -206,15 +210,17 @@ class CasadiBackend:
             self._hook.target = None
         timing = None
         factorizations: list[int] = []
+        pivtol: list[float] = []
         if timing_file is not None:
             self._solvers = {k: v for k, v in self._solvers.items() if v is not solver}
             del solver  # closes the journal file
             text = Path(timing_file).read_text(errors="replace")
             timing = parse_solver_log(text) if options.timing_statistics else None
             factorizations = factorizations_per_iteration(text)
+            pivtol = pivot_tolerance_per_iteration(text)
             Path(timing_file).unlink(missing_ok=True)
         trace = (_trace(stats, self._hook.stamps if self._hook is not None else [], start,
-                        factorizations) if options.trace_iterations else {})
+                        factorizations, pivtol) if options.trace_iterations else {})
 
         if sol is not None:
             x = np.asarray(sol["x"]).ravel()
@@ -244,10 +250,10 @@ class CasadiBackend:
 
 
 def _trace(stats: dict[str, Any], stamps: list[float], start: float,
-           factorizations: list[int]) -> dict[str, list[float]]:
+           factorizations: list[int], pivtol: list[float]) -> dict[str, list[float]]:
     """The iteration trace (base.TRACE_KEYS) from CasADi's per-iteration record, the hook's
     time stamps (one per iteration, iteration 0 included) and the journal's factorization
-    counts. Iteration 0 has no step: its time is the setup before it."""
+    counts and pivot tolerances. Iteration 0 has no step: its time is the setup before it."""
     its = stats.get("iterations") or {}
     n = len(its.get("mu", []))
     times = [b - a for a, b in zip([start, *stamps], stamps, strict=False)]
@@ -255,7 +261,8 @@ def _trace(stats: dict[str, Any], stamps: list[float], start: float,
                "regularization": its.get("regularization_size", []),
                "alpha_pr": its.get("alpha_pr", []), "alpha_du": its.get("alpha_du", []),
                "inf_pr": its.get("inf_pr", []), "inf_du": its.get("inf_du", []),
-               "factorizations": [0, *factorizations]}  # the journal counts from iteration 0's step
+               # the journal counts from iteration 0's step
+               "factorizations": [0, *factorizations], "pivtol": [math.nan, *pivtol]}
     return {k: [float(v) for v in columns[k][:n]] + [math.nan] * (n - len(columns[k][:n]))
             for k in TRACE_KEYS}
 

@@ -82,6 +82,10 @@ def parse_solver_log(text: str) -> SolverLog:
 
 _ITERATION_START = "*** Beginning Iteration"
 _FACTORIZATIONS_RE = re.compile(r"Number of trial factorizations performed:\s*(\d+)")
+# IpMumpsSolverInterface's IncreaseQuality, at print level >= 6. Ipopt raises MUMPS's pivot
+# tolerance (pivtol -> sqrt(pivtol), up to mumps_pivtolmax) when a solve looks inaccurate and
+# never lowers it again within the solve: more pivoting, more fill-in, slower factorizations.
+_PIVTOL_RE = re.compile(r"Increasing pivot tolerance for MUMPS from\s*\S+\s*to\s*(\S+?)\.?$")
 
 
 def factorizations_per_iteration(text: str) -> list[int]:
@@ -97,3 +101,21 @@ def factorizations_per_iteration(text: str) -> list[int]:
             if m:
                 counts[-1] += int(m.group(1))
     return counts
+
+
+def pivot_tolerance_per_iteration(text: str) -> list[float]:
+    """MUMPS's pivot tolerance after each iteration's step, from the same journal as
+    factorizations_per_iteration: NaN until Ipopt first raises it (its start value, the
+    option mumps_pivtol, is not printed there)."""
+    values: list[float] = []
+    current = float("nan")
+    for line in text.splitlines():
+        if line.startswith(_ITERATION_START):
+            values.append(current)
+        else:
+            m = _PIVTOL_RE.search(line.strip())
+            if m:
+                current = float(m.group(1))
+                if values:
+                    values[-1] = current
+    return values
