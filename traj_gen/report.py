@@ -112,7 +112,10 @@ def _seed_table(index: dict[str, Any], sums: dict[int, dict] | None = None) -> l
     lines = [head + " note |", rule + "---|"]
     for r in index["seeds"]:
         stages = r.get("stages") or []
-        iters = sum(int(s.get("iterations", 0)) for s in stages)
+        iters: int | str = sum(int(s.get("iterations", 0)) for s in stages)
+        coarse = r.get("coarse_start") or {}
+        if coarse.get("used"):  # the stages the coarse mesh solved are not among `stages`
+            iters = f"{iters} + {coarse['iterations']} at N = {coarse['nodes']}"
         note = "optimum" if r.get("optimum") else ""
         if r.get("resumed"):
             note = f"{note}, resumed".lstrip(", ")

@@ -359,8 +359,19 @@ def solve_seed_trajectory(request: PlanRequest) -> tuple[dict[str, Any], Any]:
                   objective=float(traj.stages[-1].objective), duration_s=traj.duration,
                   stages=[asdict(s) for s in traj.stages],
                   iterations=int(sum(s.iterations for s in traj.stages)),
+                  coarse_start=coarse_summary(traj),
                   failed_checks=list(traj.verification.get("failed", [])))
     return record, traj
+
+
+def coarse_summary(traj: Any) -> dict[str, Any] | None:
+    """What the coarse start of a plan did (optimize/coarse_start.py), or None without one:
+    its iterations are not among the trajectory's stages."""
+    coarse = (traj.request or {}).get("coarse_start")
+    if not coarse:
+        return None
+    return {k: coarse.get(k) for k in ("nodes", "until_eps", "fine_ladder", "used",
+                                       "iterations", "wall_time_s")}
 
 
 def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
@@ -383,6 +394,7 @@ def record_from_file(path: Path, seed: int) -> dict[str, Any]:
             "objective": float(traj.stages[-1].objective), "duration_s": traj.duration,
             "stages": [asdict(s) for s in traj.stages],
             "iterations": int(sum(s.iterations for s in traj.stages)),
+            "coarse_start": coarse_summary(traj),
             "failed_checks": list(traj.verification.get("failed", [])), "resumed": True}
 
 
