@@ -90,6 +90,7 @@ def main() -> int:
     from traj_gen.optimize.coarse_start import CoarseStart
     from traj_gen.optimize.ladder import LadderConfig
     from traj_gen.optimize.planner import PlannerSettings, merge_settings, plan
+    from traj_gen.progress_format import heartbeat_printer
     from traj_gen.request import PlanRequest
 
     req = PlanRequest(robot=a.robot, task=a.task, friction=a.friction, mu=a.mu, nodes=a.nodes,
@@ -111,7 +112,8 @@ def main() -> int:
     ok, msg, stages, timings, coarse = False, "", [], {}, None
     try:
         traj = plan(req, progress=lambda s: print(_line(s), flush=True), settings=settings,
-                    backend=backend)
+                    backend=backend,
+                    heartbeat=heartbeat_printer(a.tag or "sweep", lambda m: print(m, flush=True)))
         ok, stages, timings = True, traj.stages, traj.request.get("timings", {})
         coarse = traj.request.get("coarse_start")
         msg = f"verified={traj.verification['passed']}"

@@ -102,8 +102,9 @@ def test_a_continued_ladder_solves_only_the_stages_after_the_coarse_ones(robot):
     assert traj.verification["passed"], traj.verification["failed"]
     record = traj.request["coarse_start"]
     assert [st["eps"] for st in record["stages"]] == [1000.0, 100.0, 10.0]
-    assert [st.eps for st in traj.stages] == pytest.approx([1.0, 0.1, 0.01])
-    assert traj.stages[0].index == record["fine_first_stage"] == 3
+    # feasibility on the fine mesh at the coarse ladder's last eps, then the stages below it
+    assert [(st.index, st.eps, st.objective_name) for st in traj.stages] == [
+        (2, 10.0, "initialize"), (3, 1.0, "torque"), (4, 0.1, "torque"), (5, 0.01, "torque")]
 
 
 def test_a_robot_or_task_section_sets_its_own_coarse_start():

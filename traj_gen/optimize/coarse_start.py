@@ -45,7 +45,8 @@ class CoarseStart:
     """``divisor``: the coarse mesh has round(N / divisor) nodes (0 or 1: off).
     ``until_eps``: the coarse ladder runs down to this eps (1000: stage 0 only).
     ``fine_ladder``: "restart" runs the full ladder on the fine mesh from stage 0;
-    "continue" runs only the stages after ``until_eps`` there (the first one cold).
+    "continue" makes the interpolated point feasible there at ``until_eps`` (a J_initialize
+    stage) and then runs only the stages after ``until_eps``.
     ``min_nodes``: no coarse start when the coarse mesh would have fewer nodes."""
 
     divisor: int = 0

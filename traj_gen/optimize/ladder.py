@@ -211,20 +211,20 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                should_stop: Callable[[], bool] | None = None,
                deadline: float | None = None, seed: int | None = None,
                heartbeat: Callable[[Heartbeat], None] | None = None,
-               first_stage: int = 0, t_max: float | None = None) -> LadderResult:
-    """Run the stages from ``first_stage`` on an already seeded and prepared problem.
+               stages: list[Stage] | None = None) -> LadderResult:
+    """Run ``stages`` (default: schedule(cfg)) on an already seeded and prepared problem.
     Raises Cancelled.
 
     ``heartbeat`` is called after every Ipopt iteration (backends with an iteration
-    callback): the caller throttles it (progress_format.heartbeat_printer). ``t_max``: the
-    duration (3.39) caps a first torque stage with, when the stage before it was solved
-    elsewhere (a coarse start); None: the current point's."""
-    stages = schedule(cfg)[first_stage:]
+    callback): the caller throttles it (progress_format.heartbeat_printer). A J_initialize
+    stage, wherever it is in ``stages``, gets stage 0's iteration cap, options and fallback
+    (continue_after builds such a list)."""
+    stages = list(stages) if stages is not None else schedule(cfg)
     if not stages:
-        raise ValueError(f"first_stage {first_stage}: the ladder has "
-                         f"{len(schedule(cfg))} stages")
+        raise ValueError("run_ladder: no stages to run")
     stats: list[StageStats] = []
     warm: WarmStart | None = None
+    t_max: float | None = None
     fallbacks = 0
     name = getattr(backend, "name", "")
     stop = should_stop or (lambda: False)
@@ -288,7 +288,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             else:
                 pace = None
             opts = SolveOptions(
-                tol=cfg.tol, max_iter=cfg.max_iter_first if st.index == 0 else cfg.max_iter,
+                tol=cfg.tol,
+                max_iter=cfg.max_iter_first if st.objective == "initialize" else cfg.max_iter,
                 max_wall_time=cap_s, mu_strategy=cfg.mu_strategy,
                 print_level=cfg.print_level, extra=extra, warm_start_multipliers=mult,
                 iteration_callback=None if should_stop is None and pace is None
@@ -407,6 +408,18 @@ def _min_or_none(*values: float | None) -> float | None:
 def _sum_or_none(values: Any) -> float | None:
     known = [float(v) for v in values if v is not None]
     return sum(known) if known else None
+
+
+def continue_after(cfg: LadderConfig, eps: float) -> list[Stage]:
+    """The stages of a ladder taken over at ``eps`` from another mesh's solution (a coarse
+    start): a J_initialize stage at ``eps`` first, which makes the interpolated point
+    feasible on this mesh with stage 0's machinery, then the schedule's stages below
+    ``eps``. Its index is that of the schedule's stage at ``eps``."""
+    full = schedule(cfg)
+    below = [st for st in full if st.eps < eps * (1 - 1e-9)]
+    if not below:
+        raise ValueError(f"continue_after: no stage of the ladder below eps {eps:g}")
+    return [Stage(below[0].index - 1, eps, "initialize"), *below]
 
 
 def with_final_eps(cfg: LadderConfig, final_eps: float) -> LadderConfig:

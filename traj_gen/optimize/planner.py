@@ -16,7 +16,13 @@ from traj_gen.errors import Cancelled, SolveFailed
 from traj_gen.optimize.backends.base import Backend
 from traj_gen.optimize.coarse_start import CoarseStart, interpolate_solution
 from traj_gen.optimize.extract import extract_trajectory, node_extras, stage_history
-from traj_gen.optimize.ladder import Heartbeat, LadderConfig, run_ladder, schedule, with_final_eps
+from traj_gen.optimize.ladder import (
+    Heartbeat,
+    LadderConfig,
+    continue_after,
+    run_ladder,
+    with_final_eps,
+)
 from traj_gen.optimize.problem import Problem, ProblemSpec
 from traj_gen.optimize.seeding import seed_problem
 from traj_gen.optimize.settings import solver_settings
@@ -153,12 +159,12 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                 progress(stage)
 
         lap("seeding_s")
-        first, t_max = 0, None
-        if coarse_record is not None and coarse_record["used"]:
-            first, t_max = coarse_record["fine_first_stage"], coarse_record["duration_s"]
+        stages = None
+        if coarse_record is not None and coarse_record["used"] \
+                and coarse_record["fine_ladder"] == "continue":
+            stages = continue_after(cfg, coarse_record["until_eps"])
         result = run_ladder(problem, backend, cfg, progress=on_stage, should_stop=should_stop,
-                            deadline=deadline, seed=seed, heartbeat=heartbeat,
-                            first_stage=first, t_max=t_max)
+                            deadline=deadline, seed=seed, heartbeat=heartbeat, stages=stages)
         lap("ladder_s")
         if not result.success:
             attempts.append(SeedAttempt(seed, result.stages, result.message))
@@ -227,11 +233,11 @@ class _CoarseMesh:
                             heartbeat=beat)
         if result.success:
             interpolate_solution(fine, self.problem)
-        restart = s.coarse.fine_ladder == "restart" or len(result.stages) >= len(schedule(cfg))
-        return {"nodes": self.problem.N, "until_eps": s.coarse.until_eps,
-                "fine_ladder": s.coarse.fine_ladder, "used": result.success,
-                "fine_first_stage": 0 if restart else len(result.stages),
-                "duration_s": self.problem.duration(), "message": result.message,
+        # Nothing left to continue when the coarse ladder reached the final eps: restart.
+        until = s.coarse.until_eps
+        fine_ladder = s.coarse.fine_ladder if until > cfg.final_eps * (1 + 1e-9) else "restart"
+        return {"nodes": self.problem.N, "until_eps": until, "fine_ladder": fine_ladder,
+                "used": result.success, "message": result.message,
                 "wall_time_s": time.monotonic() - t0,
                 "iterations": sum(st.iterations for st in result.stages),
                 "stages": [asdict(st) for st in result.stages]}
