@@ -7,6 +7,7 @@ import os
 from dataclasses import replace
 
 import numpy as np
+import pyomo.environ as pe
 import pytest
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -31,13 +32,19 @@ def _request(nodes: int) -> PlanRequest:
                        final_eps=1e-2, backend="casadi", target_speed=1.0)
 
 
-def test_a_straight_line_is_interpolated_exactly_and_torques_follow_their_node(robot):
+def test_a_parabola_is_interpolated_exactly_and_torques_follow_their_node(robot):
     # No task: nothing fixed but the clock, so every value written is the one read back.
     coarse = Problem(robot, ProblemSpec(nodes=6, horizon=0.6))
     fine = Problem(robot, ProblemSpec(nodes=12, horizon=0.6))
     mc = coarse.m
     lo, hi = (np.array([robot.bounds[c][k] for c in robot.coordinates]) for k in (0, 1))
-    qa, slope = 0.5 * (lo + hi), 0.1 * (hi - lo)  # stays inside the bounds over 0.6 s
+    # constant acceleration: the collocation polynomials are exact, and it stays inside
+    # the bounds over 0.6 s
+    qa, slope, acc = 0.5 * (lo + hi), 0.1 * (hi - lo), -0.2 * (hi - lo)
+
+    def line(t):
+        return qa + slope * t + 0.5 * acc * t**2, slope + acc * t
+
     # Uneven steps (same horizon) and distinct torques per coarse node, to see where each
     # value lands.
     steps = [1.0 + 0.3 * (-1) ** n for n in mc.N]
@@ -45,16 +52,19 @@ def test_a_straight_line_is_interpolated_exactly_and_torques_follow_their_node(r
     for n in mc.N:
         h = coarse.h_nominal * steps[n]
         mc.hs[n].set_value(steps[n])
+        mc.tt0[n].set_value(t)
         mc.taus[n, 0].set_value(0.1 * (n + 1))
+        q0, dq0 = line(t)
         for i in mc.Q:
-            mc.q0[n, i].set_value(qa[i] + slope[i] * t)
-            mc.dq0[n, i].set_value(slope[i])
+            mc.q0[n, i].set_value(q0[i])
+            mc.dq0[n, i].set_value(dq0[i])
         for j, c in zip(mc.J, RADAU_C, strict=True):
             mc.tt[n, j].set_value(t + c * h)
+            q, dq = line(t + c * h)
             for i in mc.Q:
-                mc.q[n, j, i].set_value(qa[i] + slope[i] * (t + c * h))
-                mc.dq[n, j, i].set_value(slope[i])
-                mc.ddq[n, j, i].set_value(0.0)
+                mc.q[n, j, i].set_value(q[i])
+                mc.dq[n, j, i].set_value(dq[i])
+                mc.ddq[n, j, i].set_value(acc[i])
         t += h
 
     interpolate_solution(fine, coarse)
@@ -64,8 +74,12 @@ def test_a_straight_line_is_interpolated_exactly_and_torques_follow_their_node(r
     assert fine.h_nominal * hs.sum() == pytest.approx(t)  # the horizon is kept
     tt = fine.values(mf.tt)
     q = fine.values(mf.q)
-    assert np.allclose(q, qa + slope * tt[..., None], atol=1e-9)
-    assert np.allclose(fine.values(mf.dq), slope)
+    exact_q, exact_dq = line(tt[..., None])
+    assert np.allclose(q, exact_q, atol=1e-9)
+    assert np.allclose(fine.values(mf.dq), exact_dq, atol=1e-9)
+    assert np.allclose(fine.values(mf.ddq), acc)
+    for row in (mf.colloc_q, mf.colloc_dq):  # (3.27)-(3.28) hold on the fine mesh
+        assert max(abs(pe.value(c.body) - pe.value(c.upper)) for c in row.values()) < 1e-9
     assert np.allclose(fine.values(mf.q0)[1:], q[:-1, -1, :])  # continuity (3.29)
     assert np.allclose(fine.values(mf.taus)[:, 0], np.repeat([0.1 * (n + 1) for n in mc.N], 2))
 

@@ -10,13 +10,16 @@ only the interpolation error to remove.
 The interpolation, for a coarse solution with steps hs_c (in units of its own hM = T / Nc):
     fine node n lies in coarse node c(n) = floor(n Nc / N), and hs[n] = hs_c[c(n)], so every
     coarse step is split into N / Nc equal fine steps and the horizon is kept;
-    q, dq, ddq at the fine collocation times: piecewise linear in time through the coarse
-    samples (the node start q0 and the three collocation points of every node);
+    q, dq, ddq at the fine collocation times: the polynomials the coarse collocation implies
+    on each coarse node (_CoarsePolynomials);
     foot heights rho: recomputed from the interpolated q (as seeding does);
     every other node-indexed variable (torques, GRFs, friction slacks): the value of c(n).
-What it does not do: the interpolated point satisfies neither the collocation equations nor
-the dynamics exactly (linear, not cubic, between samples); the full ladder starts at stage 0
-to restore them, so the method (the thesis's ladder on the thesis's mesh) is unchanged. The
+    the slip variables: re-seeded from the fine foot velocities, the force directions kept
+    (FrictionModel.reseed_slip).
+What it does not do: the interpolated point does not satisfy the dynamics or the
+complementarities exactly (forces are constant over a coarse node); a J_initialize stage on
+the full mesh restores them before its ladder goes on, so the last stages (and the
+verifier) are the thesis's method on the thesis's mesh. The
 random seed enters through the coarse problem's seeding, so a seed reaches another local
 optimum than without the coarse start.
 """
@@ -92,21 +95,13 @@ def interpolate_solution(fine: Problem, coarse: Problem) -> None:
     N, Nc, nq = fine.N, coarse.N, fine.nq
     owner = (np.arange(N) * Nc) // N  # c(n)
 
-    hs_c = coarse.values(mc.hs)
-    t_samples, q_s, dq_s, ddq_s = _coarse_samples(coarse)
-
-    hs = hs_c[owner]
+    hs = coarse.values(mc.hs)[owner]
     h = fine.h_nominal * hs
     t0 = np.concatenate([[0.0], np.cumsum(h)[:-1]])
     tc = t0[:, None] + h[:, None] * RADAU_C[None, :]
-
-    def at(times: np.ndarray, samples: np.ndarray) -> np.ndarray:
-        flat = times.reshape(-1)
-        out = np.stack([np.interp(flat, t_samples, samples[:, i]) for i in range(nq)], -1)
-        return out.reshape(*times.shape, nq)
-
-    q, dq, ddq = at(tc, q_s), at(tc, dq_s), at(tc, ddq_s)
-    q0, dq0 = at(t0, q_s), at(t0, dq_s)
+    states = _CoarsePolynomials(coarse)
+    q, dq, ddq = states.at(tc)
+    q0, dq0, _ = states.at(t0)
     for n in range(N):
         set_within_bounds(mf.hs[n], float(hs[n]))
         set_within_bounds(mf.tt0[n], float(t0[n]))
@@ -121,11 +116,14 @@ def interpolate_solution(fine: Problem, coarse: Problem) -> None:
             set_within_bounds(mf.dq0[n, i], float(dq0[n, i]))
 
     fns = fine.robot.functions("numpy")
+    v_sum = np.zeros((N, fine.n_feet, 2))
     for n in range(N):
         for j in range(3):
             pos = np.asarray(fns.foot_positions(q[n, j]), dtype=float)
+            vel = np.asarray(fns.foot_velocities(q[n, j], dq[n, j]), dtype=float)
             for f in range(fine.n_feet):
                 set_within_bounds(mf.rho[n, j + 1, f], float(pos[3 * f + 2]))
+                v_sum[n, f] += vel[3 * f: 3 * f + 2]
 
     for fine_var in mf.component_objects(pe.Var, descend_into=True):
         name = fine_var.local_name
@@ -135,23 +133,49 @@ def interpolate_solution(fine: Problem, coarse: Problem) -> None:
         if coarse_var is None:
             continue
         _copy_by_owner(fine_var, coarse_var, mf.N, owner)
+    fine.friction.reseed_slip(fine, v_sum)
 
 
-def _coarse_samples(coarse: Problem) -> tuple[np.ndarray, ...]:
-    """Times (S,) and q, dq, ddq (S, nq) at the coarse solution's samples in time order: the
-    clock start, then the three collocation points of every node (point 3 is the next
-    node's start, 3.29-3.30)."""
-    m = coarse.m
-    N, nq = coarse.N, coarse.nq
-    tt = coarse.values(m.tt).reshape(N, 3)
-    q = coarse.values(m.q).reshape(N, 3, nq)
-    dq = coarse.values(m.dq).reshape(N, 3, nq)
-    ddq = coarse.values(m.ddq).reshape(N, 3, nq)
-    q0 = coarse.values(m.q0).reshape(N, nq)[:1]
-    dq0 = coarse.values(m.dq0).reshape(N, nq)[:1]
-    times = np.concatenate([[0.0], tt.reshape(-1)])
-    return (times, np.vstack([q0, q.reshape(-1, nq)]), np.vstack([dq0, dq.reshape(-1, nq)]),
-            np.vstack([ddq[:1, 0, :], ddq.reshape(-1, nq)]))
+class _CoarsePolynomials:
+    """The coarse solution's states as the polynomials its collocation implies: on coarse
+    node c, with tau = (t - t0_c) / h_c and L_k the quadratic Lagrange basis on the Radau
+    points, ddq(tau) = sum_k ddq_ck L_k(tau), dq its integral from dq0_c and q the integral
+    of dq from q0_c. They pass through the coarse samples (to the quadrature's error), and
+    their values at the fine points satisfy the fine mesh's (3.27)-(3.28) to the same."""
+
+    def __init__(self, coarse: Problem) -> None:
+        m = coarse.m
+        N, nq = coarse.N, coarse.nq
+        self.t0 = coarse.values(m.tt0).reshape(N)
+        self.h = coarse.h_nominal * coarse.values(m.hs).reshape(N)
+        self.q0 = coarse.values(m.q0).reshape(N, nq)
+        self.dq0 = coarse.values(m.dq0).reshape(N, nq)
+        self.ddq = coarse.values(m.ddq).reshape(N, 3, nq)
+        basis = []
+        for k in range(3):
+            others = [RADAU_C[i] for i in range(3) if i != k]
+            lk = np.polynomial.Polynomial.fromroots(others)
+            basis.append(lk / lk(RADAU_C[k]))
+        self.L = basis
+        self.I1 = [b.integ() for b in basis]  # integ(): from 0
+        self.I2 = [b.integ(2) for b in basis]
+
+    def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, dq, ddq at ``times`` (any shape), each of shape times.shape + (nq,)."""
+        flat = np.asarray(times, dtype=float).reshape(-1)
+        c = np.clip(np.searchsorted(self.t0, flat, side="right") - 1, 0, len(self.t0) - 1)
+        h = self.h[c]
+        tau = np.clip((flat - self.t0[c]) / h, 0.0, 1.0)
+        L = np.stack([b(tau) for b in self.L], -1)  # (S, 3)
+        I1 = np.stack([b(tau) for b in self.I1], -1)
+        I2 = np.stack([b(tau) for b in self.I2], -1)
+        ddq_k = self.ddq[c]  # (S, 3, nq)
+        ddq = np.einsum("sk,ski->si", L, ddq_k)
+        dq = self.dq0[c] + h[:, None] * np.einsum("sk,ski->si", I1, ddq_k)
+        q = (self.q0[c] + (h * tau)[:, None] * self.dq0[c]
+             + (h ** 2)[:, None] * np.einsum("sk,ski->si", I2, ddq_k))
+        shape = (*np.shape(times), q.shape[-1])
+        return q.reshape(shape), dq.reshape(shape), ddq.reshape(shape)
 
 
 def _copy_by_owner(fine_var: Any, coarse_var: Any, node_set: Any, owner: np.ndarray) -> None:

@@ -36,12 +36,20 @@ def node_velocity_sums(problem: Problem, n: int, f: int) -> tuple:
     return vx, vy
 
 
+FORCE_ACTIVE = 1e-3  # BW: a tangential force above this has a direction worth keeping
+
+
 class FrictionModel(Protocol):
     name: str
 
     def add(self, problem: Problem) -> None: ...
 
     def seed(self, problem: Problem, v_sum: np.ndarray) -> None: ...
+
+    def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
+        """Set the slip variables from the foot velocities, keeping the force variables
+        (an interpolated start, coarse_start.py)."""
+        ...
 
     def extras(self, problem: Problem) -> dict[str, np.ndarray]: ...
 
@@ -107,6 +115,21 @@ class ConeFriction:
                 lz = m.grf[n, f, 2].value
                 set_within_bounds(m.fr_lt[n, f], 0.5 * problem.spec.mu * lz)
                 set_within_bounds(m.fr_fs[n, f], 0.5 * problem.spec.mu * lz)
+
+    def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
+        # Where friction acts, its direction (th) stays and the slip speed is the velocity's
+        # component against it; where it does not, th is free and follows the velocity.
+        m = problem.m
+        for n in m.N:
+            for f in m.F:
+                vx, vy = v_sum[n, f]
+                th = m.fr_th[n, f].value
+                if (m.fr_lt[n, f].value or 0.0) > FORCE_ACTIVE and th is not None:
+                    speed = max(0.0, -(vx * math.cos(th) + vy * math.sin(th)))
+                else:
+                    speed = math.hypot(vx, vy)
+                    set_within_bounds(m.fr_th[n, f], math.atan2(-vy, -vx))
+                set_within_bounds(m.fr_sv[n, f], min(speed, SLACK_BOUND))
 
     def extras(self, problem: Problem) -> dict[str, np.ndarray]:
         bw = problem.bw
@@ -198,6 +221,9 @@ class PyramidFriction:
                 for d in m.D4:
                     set_within_bounds(m.fr_ds[n, f, d], min(gamma + float(PYRAMID_D[d] @ vel),
                                                    SLACK_BOUND))
+
+    def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
+        self.seed(problem, v_sum)  # its seed sets only gamma and the direction slacks
 
     def extras(self, problem: Problem) -> dict[str, np.ndarray]:
         bw = problem.bw
