@@ -125,7 +125,7 @@ def main() -> int:
     iterations = sum(s.iterations for s in stages)
     ladder_s = sum(s.wall_time for s in stages)
     coarse_s = timings.get("coarse_build_s", 0.0) + timings.get("coarse_ladder_s", 0.0)
-    if coarse_s:
+    if "coarse_ladder_s" in timings:
         print(f"coarse start: {coarse_s:.1f} s (build {timings.get('coarse_build_s', 0):.1f} s"
               f", {coarse['iterations'] if coarse else '?'} iterations)", flush=True)
     print(f"RESULT {a.tag}: {a.robot} {a.task} N={a.nodes} seed {a.seed}: ok={ok}, ladder "

@@ -67,6 +67,8 @@ class Stage:
     index: int
     eps: float
     objective: str  # "initialize" | "time" | "torque"
+    # Hand this stage's multipliers to the next one (when its objective's policy asks)?
+    pass_multipliers: bool = True
 
 
 @dataclass
@@ -325,7 +327,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             msg = (f"seed {seed}: stage {st.index} (eps = {st.eps:g}, {st.objective}) "
                    f"ended '{s.status}' with violation {cv:.2e}")
             return LadderResult(stats, False, msg, fallbacks)
-        warm = res.warm
+        warm = res.warm if st.pass_multipliers else None
         t_max = problem.duration()
     return LadderResult(stats, True, "", fallbacks, warm)
 
@@ -414,12 +416,15 @@ def continue_after(cfg: LadderConfig, eps: float) -> list[Stage]:
     """The stages of a ladder taken over at ``eps`` from another mesh's solution (a coarse
     start): a J_initialize stage at ``eps`` first, which makes the interpolated point
     feasible on this mesh with stage 0's machinery, then the schedule's stages below
-    ``eps``. Its index is that of the schedule's stage at ``eps``."""
+    ``eps``. Its index is that of the schedule's stage at ``eps``. The stage after it starts
+    with cold multipliers: biped 2 m/s steady state, N = 100, seed 0, the first torque stage
+    took 18 iterations cold from the interpolated point and 157 warm from the feasibility
+    stage's multipliers (bench/findings.md, ninth session)."""
     full = schedule(cfg)
     below = [st for st in full if st.eps < eps * (1 - 1e-9)]
     if not below:
         raise ValueError(f"continue_after: no stage of the ladder below eps {eps:g}")
-    return [Stage(below[0].index - 1, eps, "initialize"), *below]
+    return [Stage(below[0].index - 1, eps, "initialize", pass_multipliers=False), *below]
 
 
 def with_final_eps(cfg: LadderConfig, final_eps: float) -> LadderConfig:
