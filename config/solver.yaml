@@ -21,7 +21,12 @@ ladder:
     warm_start_bound_push: 1.0e-6   # 1e-9 made factorizations 3-7x slower: formulation.md
     warm_start_mult_bound_push: 1.0e-6
     mu_init: 1.0e-4
-  ipopt_extra: {}
+  ipopt_extra:
+    mumps_pivtolmax: 1.0e-6  # = mumps_pivtol: Ipopt may not raise MUMPS's pivot tolerance
+                             # (to sqrt, up to 0.1, for the rest of the solve: every
+                             # factorization dearer, 18 s per iteration once). Monopod N=50,
+                             # 4 cases x 2 seeds, and the biped N=100: bench/findings.md,
+                             # ninth session; docs/formulation.md
   print_level: 0
   stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
@@ -48,6 +53,15 @@ ladder:
 # Per robot and per task, merged over the ladder (robots.<robot>.ladder, then
 # tasks.<task>.ladder): a setting measured to help one and hurt another lives here.
 tasks:
+  steady-state:
+    seeding:                 # stages 0-2 on N/4 nodes, then feasibility at eps 10 and the
+      coarse: {divisor: 4, until_eps: 10.0, fine_ladder: continue}  # torque stages on N.
+                             # Biped 2 m/s N=100 (with the pivtol cap), seeds 0/1: 261/457 s,
+                             # verified, J 10.2/11.2; before: 1201 s (J 16.8) and a failure.
+                             # bench/findings.md, ninth session
+  monopod-hop:
+    seeding:                 # same; N=50, 4 cases x 2 seeds: median 44.0 -> 36.2 s, sum -24 %,
+      coarse: {divisor: 4, until_eps: 10.0, fine_ladder: continue}  # 16/16 verified
   turn:
     ladder:
       stage_options:         # the turn's stage 0 degenerates under adaptive: biped N=24 from
@@ -61,6 +75,8 @@ tasks:
 seeding:
   strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)
   rate_range: 1.0            # |dq| range of the uniform strategy (SI per s)
+  coarse: {divisor: 0}       # the coarse start (optimize/coarse_start.py): off unless a task
+                             # below measured it to pay
 verify:                      # tolerances of optimize/verify.py
   dynamics: 1.0e-4           # BW (BW*m for rotational rows)
   collocation: 1.0e-5
