@@ -57,7 +57,7 @@ tasks:
     seeding:                 # stages 0-2 on N/4 nodes, then feasibility at eps 10 and the
       coarse: {divisor: 4, until_eps: 10.0, fine_ladder: continue}  # torque stages on N.
                              # Biped 2 m/s N=100 (with the pivtol cap), seeds 0/1: 261/457 s,
-                             # verified, J 10.2/11.2; before: 1201 s (J 16.8) and a failure.
+                             # verified, J 10.2/10.1; before: 1201 s (J 16.8) and a failure.
                              # bench/findings.md, ninth session
   monopod-hop:
     seeding:                 # same; N=50, 4 cases x 2 seeds: median 44.0 -> 36.2 s, sum -24 %,
