@@ -33,7 +33,7 @@ import numpy as np
 import pyomo.environ as pe
 
 from traj_gen.optimize.collocation import RADAU_C
-from traj_gen.optimize.seeding import set_within_bounds
+from traj_gen.optimize.seeding import set_within_bounds, write_foot_heights, write_states
 
 if TYPE_CHECKING:
     from traj_gen.optimize.problem import Problem
@@ -92,7 +92,7 @@ def interpolate_solution(fine: Problem, coarse: Problem) -> None:
     if fine.nq != coarse.nq or fine.n_feet != coarse.n_feet:
         raise ValueError("coarse and fine problems are of different robots")
     mf, mc = fine.m, coarse.m
-    N, Nc, nq = fine.N, coarse.N, fine.nq
+    N, Nc = fine.N, coarse.N
     owner = (np.arange(N) * Nc) // N  # c(n)
 
     hs = coarse.values(mc.hs)[owner]
@@ -102,28 +102,8 @@ def interpolate_solution(fine: Problem, coarse: Problem) -> None:
     states = _CoarsePolynomials(coarse)
     q, dq, ddq = states.at(tc)
     q0, dq0, _ = states.at(t0)
-    for n in range(N):
-        set_within_bounds(mf.hs[n], float(hs[n]))
-        set_within_bounds(mf.tt0[n], float(t0[n]))
-        for j in range(3):
-            set_within_bounds(mf.tt[n, j + 1], float(tc[n, j]))
-            for i in range(nq):
-                set_within_bounds(mf.q[n, j + 1, i], float(q[n, j, i]))
-                set_within_bounds(mf.dq[n, j + 1, i], float(dq[n, j, i]))
-                set_within_bounds(mf.ddq[n, j + 1, i], float(ddq[n, j, i]))
-        for i in range(nq):
-            set_within_bounds(mf.q0[n, i], float(q0[n, i]))
-            set_within_bounds(mf.dq0[n, i], float(dq0[n, i]))
-
-    fns = fine.robot.functions("numpy")
-    v_sum = np.zeros((N, fine.n_feet, 2))
-    for n in range(N):
-        for j in range(3):
-            pos = np.asarray(fns.foot_positions(q[n, j]), dtype=float)
-            vel = np.asarray(fns.foot_velocities(q[n, j], dq[n, j]), dtype=float)
-            for f in range(fine.n_feet):
-                set_within_bounds(mf.rho[n, j + 1, f], float(pos[3 * f + 2]))
-                v_sum[n, f] += vel[3 * f: 3 * f + 2]
+    write_states(fine, hs, t0, tc, q, dq, ddq, q0, dq0)
+    v_sum = write_foot_heights(fine, q, dq)
 
     for fine_var in mf.component_objects(pe.Var, descend_into=True):
         name = fine_var.local_name

@@ -79,31 +79,47 @@ def seed_problem(problem: Problem, seed: int, strategy: str = "consistent",
     q0 = np.vstack([q_start, q[:-1, 2, :]])
     dq0 = np.vstack([dq_start, dq[:-1, 2, :]])
 
-    for n in range(N):
-        set_within_bounds(m.hs[n], 1.0)
-        if n > 0:
-            set_within_bounds(m.tt0[n], float(t0[n]))
-        for j in range(3):
-            set_within_bounds(m.tt[n, j + 1], float(tc[n, j]))
-            for i in range(nq):
-                set_within_bounds(m.q[n, j + 1, i], float(q[n, j, i]))
-                set_within_bounds(m.dq[n, j + 1, i], float(dq[n, j, i]))
-                set_within_bounds(m.ddq[n, j + 1, i], float(ddq[n, j, i]))
-        for i in range(nq):
-            set_within_bounds(m.q0[n, i], float(q0[n, i]))
-            set_within_bounds(m.dq0[n, i], float(dq0[n, i]))
+    write_states(problem, np.ones(N), t0, tc, q, dq, ddq, q0, dq0)
     for v in list(m.taus.values()) + list(m.grf.values()):
         set_within_bounds(v, SMALL)
 
     # Slacks consistent with the states (computed in numpy, never through the NLP).
+    v_sum = write_foot_heights(problem, q, dq)
+    problem.friction.seed(problem, v_sum)
+
+
+def write_states(problem: Problem, hs: np.ndarray, t0: np.ndarray, tc: np.ndarray,
+                 q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, q0: np.ndarray,
+                 dq0: np.ndarray) -> None:
+    """Steps hs (N,), node start times t0 (N,), collocation times tc (N, 3), states q, dq,
+    ddq (N, 3, nq) and node starts q0, dq0 (N, nq) into the model, inside their bounds."""
+    m = problem.m
+    for n in range(problem.N):
+        set_within_bounds(m.hs[n], float(hs[n]))
+        set_within_bounds(m.tt0[n], float(t0[n]))
+        for j in range(3):
+            set_within_bounds(m.tt[n, j + 1], float(tc[n, j]))
+            for i in range(problem.nq):
+                set_within_bounds(m.q[n, j + 1, i], float(q[n, j, i]))
+                set_within_bounds(m.dq[n, j + 1, i], float(dq[n, j, i]))
+                set_within_bounds(m.ddq[n, j + 1, i], float(ddq[n, j, i]))
+        for i in range(problem.nq):
+            set_within_bounds(m.q0[n, i], float(q0[n, i]))
+            set_within_bounds(m.dq0[n, i], float(dq0[n, i]))
+
+
+def write_foot_heights(problem: Problem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """Foot heights rho from the states q (N, 3, nq) into the model; returns the feet's
+    tangential velocities summed over each node's points, (N, n_feet, 2), for the friction
+    model's slacks."""
+    m = problem.m
     fns = problem.robot.functions("numpy")
-    nf = problem.n_feet
-    v_sum = np.zeros((N, nf, 2))
-    for n in range(N):
+    v_sum = np.zeros((problem.N, problem.n_feet, 2))
+    for n in range(problem.N):
         for j in range(3):
             pos = np.asarray(fns.foot_positions(q[n, j]), dtype=float)
             vel = np.asarray(fns.foot_velocities(q[n, j], dq[n, j]), dtype=float)
-            for f in range(nf):
+            for f in range(problem.n_feet):
                 set_within_bounds(m.rho[n, j + 1, f], float(pos[3 * f + 2]))
                 v_sum[n, f] += vel[3 * f: 3 * f + 2]
-    problem.friction.seed(problem, v_sum)
+    return v_sum
