@@ -137,5 +137,5 @@ def test_continue_after_starts_with_a_feasibility_stage_that_hands_on_no_multipl
     assert [(st.index, st.eps, st.objective) for st in stages] == [
         (2, 10.0, "initialize"), (3, 1.0, "torque"), (4, 0.1, "torque"), (5, 0.01, "torque")]
     assert [st.pass_multipliers for st in stages] == [False, True, True, True]
-    with pytest.raises(ValueError, match="no stage of the ladder below eps 0.01"):
+    with pytest.raises(ValueError, match=r"no stage of the ladder below eps 0\.01"):
         continue_after(LadderConfig(final_eps=1e-2), 1e-2)
