@@ -4,8 +4,8 @@ interpolated onto the full mesh as the initial guess of its ladder.
 Why: stage 0 (J_initialize, eps 1000) is a feasibility problem whose iterations are mostly
 degenerate (median primal step 0.002-0.009 on the biped at N = 100, 600-1000 iterations, a
 quarter to a half of a plan; bench/findings.md). The same problem on a quarter of the nodes
-costs a quarter per iteration, and its feasible point, interpolated, leaves the full stage 0
-only the interpolation error to remove.
+costs about a third per iteration (0.1 s against 0.3 s), and its point, interpolated, leaves
+the full mesh little more than the interpolation error to remove.
 
 The interpolation, for a coarse solution with steps hs_c (in units of its own hM = T / Nc):
     fine node n lies in coarse node c(n) = floor(n Nc / N), and hs[n] = hs_c[c(n)], so every
@@ -159,20 +159,15 @@ class _CoarsePolynomials:
 
 
 def _copy_by_owner(fine_var: Any, coarse_var: Any, node_set: Any, owner: np.ndarray) -> None:
-    """fine_var[n, rest] = coarse_var[c(n), rest] for a variable indexed by the node set
-    first; an unindexed variable, or one indexed otherwise, is copied index by index."""
-    node_indexed = fine_var.is_indexed() and (
-        fine_var.index_set() is node_set
-        or node_set in list(getattr(fine_var.index_set(), "subsets", lambda: [])()))
+    """fine_var[n, *rest] = coarse_var[c(n), *rest] for a variable indexed by the node set
+    first; any other variable is copied index by index."""
+    index_set = fine_var.index_set() if fine_var.is_indexed() else None
+    first = next(iter(index_set.subsets()), None) if index_set is not None else None
+    by_node = index_set is node_set or first is node_set
     for index, var in fine_var.items():
-        if node_indexed:
-            key = (int(owner[index[0] if isinstance(index, tuple) else index]),
-                   *(index[1:] if isinstance(index, tuple) else ()))
-            key = key[0] if len(key) == 1 else key
-        else:
-            key = index
-        if key not in coarse_var:
-            continue
-        value = coarse_var[key].value
-        if value is not None:
-            set_within_bounds(var, float(value))
+        key = index
+        if by_node:
+            idx = index if isinstance(index, tuple) else (index,)
+            key = (int(owner[idx[0]]), *idx[1:]) if len(idx) > 1 else int(owner[idx[0]])
+        if key in coarse_var and coarse_var[key].value is not None:
+            set_within_bounds(var, float(coarse_var[key].value))

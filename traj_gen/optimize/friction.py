@@ -219,8 +219,8 @@ class PyramidFriction:
                 gamma = float(np.max(np.abs(vel)))
                 set_within_bounds(m.fr_gamma[n, f], min(gamma, SLACK_BOUND))
                 for d in m.D4:
-                    set_within_bounds(m.fr_ds[n, f, d], min(gamma + float(PYRAMID_D[d] @ vel),
-                                                   SLACK_BOUND))
+                    set_within_bounds(m.fr_ds[n, f, d],
+                                      min(gamma + float(PYRAMID_D[d] @ vel), SLACK_BOUND))
 
     def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
         self.seed(problem, v_sum)  # its seed sets only gamma and the direction slacks
