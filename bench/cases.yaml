@@ -76,7 +76,9 @@ quick:                              # checks the harness, not the package: tiny 
 targets:
   monopod_hop_median_s: 20.0        # full ladder to 1e-4, median over successful seeds
   turn_median_s: 300.0              # biped 45 deg right turn, 2 m/s, N = 100, full ladder
-  biped_build_s: 10.0               # model construction, biped, N = 100
+  steady_median_s: 240.0            # biped 2 m/s steady state, N = 100, full ladder (issue 11)
+  biped_build_s: 5.0                # biped N = 100 to a ready solver (issue 11; was 10 s)
+  speedup_vs_legacy: 6.0            # today's settings against bench/settings/legacy.yaml, biped
   cone_faster_pct: 39.0             # cone at least 39 % faster than pyramid, same seeds
   monopod_success: 0.8              # success from random seeds
   biped_success: 0.5

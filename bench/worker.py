@@ -267,6 +267,7 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
     from traj_gen.errors import SolveFailed
     from traj_gen.model import load_robot
     from traj_gen.optimize.backends import get_backend
+    from traj_gen.optimize.coarse_start import CoarseStart
     from traj_gen.optimize.ladder import LadderConfig
     from traj_gen.optimize.planner import PlannerSettings, plan
     from traj_gen.runner import request_key
@@ -291,9 +292,10 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
     rec["load_robot_s"] = time.perf_counter() - t
 
     base = PlannerSettings.load(robot=request.robot, task=request.task)
-    if spec.get("settings_file"):  # a named variant (bench/settings/): its whole ladder
-        ladder = yaml.safe_load(Path(spec["settings_file"]).read_text())["ladder"]
-        base = replace(base, ladder=LadderConfig.from_dict(ladder))
+    if spec.get("settings_file"):  # a named variant (bench/settings/): its whole ladder,
+        variant = yaml.safe_load(Path(spec["settings_file"]).read_text())  # and its coarse start
+        base = replace(base, ladder=LadderConfig.from_dict(variant["ladder"]),
+                       coarse=CoarseStart.from_dict((variant.get("seeding") or {}).get("coarse")))
     settings = replace(base, ladder=replace(base.ladder, timing_statistics=True,
                                             stage_time_limit=spec["caps"].get("stage_s")))
     backend = RecordingBackend(get_backend(request.backend))
@@ -356,8 +358,16 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
             rec["failed_in"] = "before the first stage"
     rec["problem_size"] = size
     rec["stages"] = stages
-    rec["iterations"] = int(sum(s["iterations"] for s in stages))
-    rec["ladder_s"] = float(sum(s["wall_time"] or 0.0 for s in stages))
+    # The coarse start (optimize/coarse_start.py) is part of the ladder's cost: its build and
+    # solve are counted in ladder_s, its iterations (on N/divisor nodes) in iterations.
+    coarse = (traj.request.get("coarse_start") if traj is not None else None) or {}
+    rec["coarse_start"] = coarse or None
+    rec["coarse_s"] = (timings.get("coarse_build_s") or 0.0) + (
+        timings.get("coarse_ladder_s") or 0.0)
+    rec["fine_iterations"] = int(sum(s["iterations"] for s in stages))
+    rec["fine_ladder_s"] = float(sum(s["wall_time"] or 0.0 for s in stages))
+    rec["iterations"] = rec["fine_iterations"] + int(coarse.get("iterations") or 0)
+    rec["ladder_s"] = rec["fine_ladder_s"] + rec["coarse_s"]
     for k in ("eval_s", "solver_s", "linear_algebra_s"):
         rec[k] = _sum([s.get(k) for s in stages])
     rec["other_s"] = rec["plan_s"] - sum(v or 0.0 for v in (
