@@ -211,7 +211,9 @@ def summarize(runs: list[dict[str, Any]], meta: dict[str, Any]) -> dict[str, Any
                 row = _ratio_rows(per[label], per[base])
                 row.update(case=case, backend=base, variant=label.split("@", 1)[1],
                            variant_summary=_headline(per[label]),
-                           default_summary=_headline(per[base]))
+                           default_summary=_headline(per[base]),
+                           variant_per_seed=per[label]["per_seed"],
+                           default_per_seed=per[base]["per_seed"])
                 ratios["settings"].append(row)
         for backend in sorted(per):
             if "@" in backend:
@@ -301,6 +303,13 @@ def targets(summary: dict[str, Any], goals: dict[str, Any]) -> list[dict[str, An
                     None if rate is None else rate >= sg,
                     f"{s['successes']}/{s['n']} seeds")
             elif req.get("robot") == "biped":
+                if task == "steady-state":
+                    goal = goals.get("steady_median_s", 240.0)
+                    m = s["ladder_median_s"]
+                    comp = full and req.get("nodes") == 100
+                    add(f"biped steady-state time ({case}, {backend})", f"<= {goal:g} s median",
+                        m, "s", comp, _setting(req), None if m is None else m <= goal,
+                        "no successful seed" if m is None else f"{m / goal:.2f}x the target")
                 if task == "turn":
                     goal = goals.get("turn_median_s", 300.0)
                     m = s["ladder_median_s"]
@@ -322,7 +331,24 @@ def targets(summary: dict[str, Any], goals: dict[str, Any]) -> list[dict[str, An
             None if m is None else m >= goal,
             "no seed where both succeeded" if m is None else
             f"{m - goal:+.0f} points ({len(row['seeds_both_ok'])} seeds)")
-    goal = goals.get("biped_build_s", 10.0)
+    goal = goals.get("speedup_vs_legacy", 6.0)
+    for row in summary["ratios"].get("settings") or []:
+        req = reqs.get(row["case"], {})
+        if req.get("robot") != "biped":
+            continue
+        m = row["time_ratio_median"]
+        add(f"speedup over {row['variant']} ({row['case']}, {row['backend']})", f">= {goal:g}x",
+            m, "x", req.get("final_eps") == 1e-4, _setting(req), None if m is None else m >= goal,
+            "no seed both solved" if m is None else f"{m / goal:.2f} of the target "
+            f"({len(row['seeds_both_ok'])} seeds)")
+        seeds = row["seeds_compared"]
+        today = sum(bool(row["default_per_seed"][str(s)]["success"]) for s in seeds)
+        then = sum(bool(row["variant_per_seed"][str(s)]["success"]) for s in seeds)
+        add(f"success not lower than {row['variant']} ({row['case']}, {row['backend']})",
+            ">= the variant's on its seeds", 100 * today / len(seeds) if seeds else None, "%",
+            req.get("final_eps") == 1e-4, _setting(req), today >= then if seeds else None,
+            f"{today}/{len(seeds)} against {then}/{len(seeds)} (seeds {seeds})")
+    goal = goals.get("biped_build_s", 5.0)
     for name, b in summary["build"].items():
         if b["robot"] != "biped":
             continue
