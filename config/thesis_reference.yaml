@@ -9,21 +9,25 @@ experiments:
   # ---- Chapter 5 (steady state, acceleration, deceleration): no tables --------------------
   steady_0.5:
     source: "5.2.1, lines 1216-1222"
-    gait: walk                       # without (5.2); with (5.2) every speed had flight
+    gait_without_5_2: walk           # Figure 5.4, right column
+    gait_with_5_2: run               # left column: "all the gaits ... had significant flight"
     note: "No durations are tabulated. Walking at 0.5 and 1.0 m/s without (5.2); with (5.2)
       all gaits had significant flight periods (Figure 5.4, left column)."
   steady_1.0:
     source: "5.2.1, lines 1216-1222"
-    gait: walk
+    gait_without_5_2: walk
+    gait_with_5_2: run
     note: "As steady_0.5."
   steady_2.0:
     source: "5.2.1, lines 1216-1228"
-    gait: run
+    gait_without_5_2: run
+    gait_with_5_2: run
     note: "Running (flight) at 2.0 and 4.0 m/s; walk-run transition at Fr ~ 0.5, v ~ 1.42
       m/s (line 1220). No durations are tabulated."
   steady_4.0:
     source: "5.2.1, lines 1216-1228"
-    gait: run
+    gait_without_5_2: run
+    gait_with_5_2: run
     note: "As steady_2.0."
   acceleration:
     source: "5.2.2, line 1241"

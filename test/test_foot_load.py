@@ -116,3 +116,30 @@ def test_report_has_the_foot_load_column(biped, tmp_path):
     assert "two-footed seeds (each foot >= 25 % of m g T) | 1 of 2 |" in text
     assert "min foot impulse 20 % of m g T per window" in text
     assert "both feet carry the gait" in text  # the optimum, seed 0
+
+
+def test_figure_5_4_reads_the_thesis_column_the_swing_constraint_selects(biped, tmp_path):
+    """The same gait beside the thesis at 0.5 m/s: with (5.2) it ran, without it walked,
+    so exactly one of the two rows agrees, and each row shows the gait summarize() finds."""
+    from traj_gen.report import write_report
+
+    folders = []
+    for name, swing in (("biped_steady_with", 0.05), ("biped_steady_without", 0.0)):
+        folder = tmp_path / name
+        _experiment(folder, {0: {"left_foot": 0.5, "right_foot": 0.5}})
+        index = json.loads((folder / "results.json").read_text())
+        index["thesis"] = {"reference": "steady_0.5"}
+        index["request"].update(target_speed=0.5, extras={"horizon": 0.3, "swing_height": swing})
+        (folder / "results.json").write_text(json.dumps(index))
+        folders.append(folder)
+    text = write_report(folders, tmp_path / "report.md", plots=False).read_text()
+    gait = summarize(steady_like({"left_foot": 0.5, "right_foot": 0.5}), biped)["gait"]
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[1:-1]]
+            for line in text.split("## Figure 5.4")[1].splitlines()
+            if line.startswith("| biped_steady_")}
+    assert rows["biped_steady_with"][2] == "5 cm" and rows["biped_steady_with"][7] == "run"
+    assert rows["biped_steady_without"][2] == "without"
+    assert rows["biped_steady_without"][7] == "walk"
+    assert rows["biped_steady_with"][4] == rows["biped_steady_without"][4] == gait
+    verdicts = sorted(r[8] for r in rows.values())
+    assert verdicts == ["**no** (0 of 1)", "yes"]

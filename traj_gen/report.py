@@ -269,6 +269,53 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
     return [*lines, ""]
 
 
+def _swing_height(req: dict[str, Any]) -> float:
+    from traj_gen.tasks.steady_state import SteadyStateParams
+
+    default = SteadyStateParams.swing_height
+    return float((req.get("extras") or {}).get("swing_height", default))
+
+
+def figure_5_4(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
+               refs: dict[str, Any]) -> list[str]:
+    """Figure 5.4's claim, row by row: the steady states with and without (5.2) at each
+    speed, walk or run (a flight phase, analysis.gait) on every solved seed, with the
+    Froude number, beside the gait the thesis reports for that column and speed."""
+    steady = [(i, s) for i, s in loaded if i["request"].get("task") == "steady-state"]
+    if not steady:
+        return []
+    lines = ["## Figure 5.4: walk or run", "",
+             "A gait is a run when it has a flight phase (no foot in contact, contact = "
+             "loaded or foot <= 1 cm); the thesis's left column is with (5.2) (the swing foot "
+             "5 cm above the ground, which forces flight), its right column without. Its "
+             "reading: walks at 0.5 and 1 m/s, runs at 2 and 4 m/s without (5.2), runs at "
+             "every speed with it; walk-run transition at Fr ~ 0.5 (v ~ 1.42 m/s). Froude "
+             "number v^2 / (g l), l = leg length (docs/analysis.md).", "",
+             "| experiment | v [m/s] | (5.2) | seeds solved / tried | ours: gait per seed | "
+             "Froude | air share [% of the period] | thesis | agrees |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for index, sums in sorted(steady, key=lambda x: (_swing_height(x[0]["request"]) > 0,
+                                                     x[0]["request"]["target_speed"])):
+        req = index["request"]
+        with_52 = _swing_height(req) > 0
+        _, ref = _thesis_ref(index, refs)
+        thesis = ref.get("gait_with_5_2" if with_52 else "gait_without_5_2")
+        gaits = [sums[k]["gait"] for k in sorted(sums)]
+        froude = [s["froude"] for s in sums.values()]
+        air = [100 * s["air_time"] / s["duration"] for s in sums.values() if s["duration"]]
+        agrees = "-" if not gaits or thesis is None else (
+            "yes" if all(g == thesis for g in gaits) else
+            f"**no** ({sum(g == thesis for g in gaits)} of {len(gaits)})")
+        label = (f"{100 * _swing_height(req):.0f} cm" if with_52 else "without") \
+            + _min_impulse_note(req).replace(", min foot impulse", ", min impulse")
+        lines.append(f"| {index['experiment']} | {req['target_speed']:g} | {label} | "
+                     f"{index['success_count']} / {index['seed_count']} | "
+                     f"{', '.join(gaits) or '-'} | "
+                     f"{_side_cell(froude, None) if froude else '-'} | "
+                     f"{_side_cell(air, None) if air else '-'} | {thesis or '-'} | {agrees} |")
+    return [*lines, ""]
+
+
 def experiment_section(folder: str | Path, index: dict[str, Any], sums: dict[int, dict],
                        out_md: Path, robot: Any, plots: bool,
                        refs: dict[str, Any]) -> list[str]:
@@ -349,6 +396,6 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
         sums = summaries(folder, index, robot)
         loaded.append((index, sums))
         sections += experiment_section(folder, index, sums, out_md, robot, plots, refs)
-    lines += side_by_side(loaded, refs) + sections
+    lines += side_by_side(loaded, refs) + figure_5_4(loaded, refs) + sections
     out_md.write_text("\n".join(lines).rstrip() + "\n")
     return out_md
