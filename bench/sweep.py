@@ -128,13 +128,17 @@ def main() -> int:
     if "coarse_ladder_s" in timings:
         print(f"coarse start: {coarse_s:.1f} s (build {timings.get('coarse_build_s', 0):.1f} s"
               f", {coarse['iterations'] if coarse else '?'} iterations)", flush=True)
-    print(f"RESULT {a.tag}: {a.robot} {a.task} N={a.nodes} seed {a.seed}: ok={ok}, ladder "
-          f"{ladder_s:.1f} s, {iterations} iterations, {1e3 * ladder_s / max(iterations, 1):.0f}"
-          f" ms/iteration, prepare {timings.get('prepare_s', 0):.1f} s; {msg}", flush=True)
+    # total_s counts the coarse start as bench/worker.py's ladder_s does; ladder_s (the fine
+    # stages only) keeps its meaning in the records of earlier sessions.
+    total_s = ladder_s + coarse_s
+    print(f"RESULT {a.tag}: {a.robot} {a.task} N={a.nodes} seed {a.seed}: ok={ok}, total "
+          f"{total_s:.1f} s (fine ladder {ladder_s:.1f} s, {iterations} iterations, "
+          f"{1e3 * ladder_s / max(iterations, 1):.0f} ms/iteration; coarse {coarse_s:.1f} s), "
+          f"prepare {timings.get('prepare_s', 0):.1f} s; {msg}", flush=True)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     with open(a.out, "a") as fh:
         fh.write(json.dumps({
-            "tag": a.tag, "args": vars(a), "ok": ok, "ladder_s": ladder_s,
+            "tag": a.tag, "args": vars(a), "ok": ok, "ladder_s": ladder_s, "total_s": total_s,
             "iterations": iterations, "wall_s": time.perf_counter() - t0, "message": msg,
             "loadavg": os.getloadavg(), "timings": timings, "coarse_start": coarse,
             "stages": [asdict(s) for s in stages], "traces": backend.traces}, default=str)
