@@ -131,11 +131,19 @@ def test_a_robot_or_task_section_sets_its_own_coarse_start():
 
 
 def test_continue_after_starts_with_a_feasibility_stage_that_hands_on_no_multipliers():
-    from traj_gen.optimize.ladder import LadderConfig, continue_after
+    from traj_gen.optimize.ladder import LadderConfig, continue_after, schedule
 
     stages = continue_after(LadderConfig(final_eps=1e-2), 10.0)
     assert [(st.index, st.eps, st.objective) for st in stages] == [
         (2, 10.0, "initialize"), (3, 1.0, "torque"), (4, 0.1, "torque"), (5, 0.01, "torque")]
     assert [st.pass_multipliers for st in stages] == [False, True, True, True]
+    # Only the takeover stage gets the "takeover" options, over its objective's.
+    cfg = LadderConfig(final_eps=1e-2, stage_options={
+        "initialize": {"mu_strategy": "monotone", "mu_init": 0.1}, "takeover": {"mu_init": 1e-4}})
+    opts = [cfg.options_for(st, final=False, warm_multipliers=False) for st in stages]
+    assert opts[0] == {"mu_strategy": "monotone", "mu_init": 1e-4}
+    assert all("mu_init" not in o for o in opts[1:])
+    stage0 = cfg.options_for(schedule(cfg)[0], final=False, warm_multipliers=False)
+    assert stage0["mu_init"] == 0.1
     with pytest.raises(ValueError, match=r"no stage of the ladder below eps 0\.01"):
         continue_after(LadderConfig(final_eps=1e-2), 1e-2)

@@ -17,8 +17,9 @@ retried even when its first solve was cold (stage 0: its options are the measure
 ones, its fallback the robust ones; config/solver.yaml says which and why).
 
 Per-stage settings: ``stage_options`` give each kind of stage (its objective, and "final"
-for the last one) its own Ipopt options, over the ladder-wide ones: an intermediate stage
-only has to hand the next one a good start, so it need not be solved to the final tol.
+for the last one, "takeover" for the feasibility stage of a coarse start's continuation) its
+own Ipopt options, over the ladder-wide ones: an intermediate stage only has to hand the next
+one a good start, so it need not be solved to the final tol.
 
 Pace guard: a multiplier warm start can make every iteration far more expensive (measured on
 the biped turn's seed 1, stage 1, with the old 1e-9 bound pushes: 16.6 s per iteration
@@ -69,6 +70,9 @@ class Stage:
     objective: str  # "initialize" | "time" | "torque"
     # Hand this stage's multipliers to the next one (when its objective's policy asks)?
     pass_multipliers: bool = True
+    # A J_initialize stage that takes over another mesh's solution (continue_after): its
+    # start is nearly feasible, so it may want other options ("takeover" in stage_options).
+    takeover: bool = False
 
 
 @dataclass
@@ -133,12 +137,14 @@ class LadderConfig:
         if warm_multipliers:
             extra.update(self.warm_extra)
         extra.update(self.stage_options.get(stage.objective) or {})
+        if stage.takeover:
+            extra.update(self.stage_options.get("takeover") or {})
         if final:
             extra.update(self.stage_options.get("final") or {})
         return extra
 
 
-STAGE_KINDS = ("initialize", "time", "torque", "final")
+STAGE_KINDS = ("initialize", "time", "torque", "final", "takeover")
 
 
 def schedule(cfg: LadderConfig) -> list[Stage]:
@@ -424,7 +430,8 @@ def continue_after(cfg: LadderConfig, eps: float) -> list[Stage]:
     below = [st for st in full if st.eps < eps * (1 - 1e-9)]
     if not below:
         raise ValueError(f"continue_after: no stage of the ladder below eps {eps:g}")
-    return [Stage(below[0].index - 1, eps, "initialize", pass_multipliers=False), *below]
+    return [Stage(below[0].index - 1, eps, "initialize", pass_multipliers=False, takeover=True),
+            *below]
 
 
 def with_final_eps(cfg: LadderConfig, final_eps: float) -> LadderConfig:
