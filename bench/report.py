@@ -426,8 +426,8 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
           "other installed backend beside it).", ""]
 
     L += ["## Targets", "", "Measured against the issue's targets; nothing is tuned to them. "
-          "Times are the ladder's wall time (sum of stage solves) median over successful "
-          "seeds.", ""]
+          "Times are the ladder's wall time (sum of stage solves, the coarse start included), "
+          "median over successful seeds.", ""]
     rows = []
     for t in summ["targets"]:
         met = {True: "yes", False: "**no**", None: "-"}[t["met"]]
