@@ -11,6 +11,8 @@ For each folder (written by traj_gen/runner.py: results.json + seed_<k>.npz) it 
       statistics and the two-footed verdict: traj_gen.analysis.foot_load);
     * the thesis's own numbers for the same experiment (config/thesis_reference.yaml), and a
       side-by-side table of every experiment against them (flagged where > 25 % off);
+    * Figure 5.4's table: each steady state, with or without (5.2), walk or run per seed
+      with its Froude number, beside the gait the thesis reports for that column;
     * the figures of the optimum (traj_gen.analysis.plots.plot_all) next to the markdown.
 All metrics come from traj_gen.analysis.summarize (definitions and thresholds:
 docs/analysis.md); nothing is recomputed here.
