@@ -30,9 +30,12 @@ ladder:
   print_level: 0
   stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
-  slow_warm_factor: 10.0     # a warm-multiplier solve whose mean s/iteration is > 10x the previous
+  slow_warm_factor: 4.0      # a warm-multiplier solve whose mean s/iteration is > 4x the previous
   slow_warm_grace: 60.0      # stage's median, judged after 60 s, is dropped for the cold retry;
-                             # null: off
+                             # null: off. 4, not 10: biped 45 deg turn N=100, seeds 0/1: 1961 ->
+                             # 1204 s and 1150 -> 766 s (same optima); steady 2 m/s seed 1
+                             # -30 s, seed 0 and monopod N=50 4 cases x 2 seeds unchanged (no
+                             # trip; same optima). bench/findings.md, eleventh session
   stage_options:             # raw Ipopt options per kind of stage (docs/formulation.md)
     time:                    # tol: an intermediate stage only hands the next one its start:
       tol: 1.0e-4            # monopod N=50, seeds 0/1: 833 -> 497 and 974 -> 556 iterations

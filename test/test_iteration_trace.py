@@ -112,6 +112,19 @@ def test_stage_options_apply_per_kind_of_stage_and_last_to_the_final_stage() -> 
         LadderConfig.from_dict({"stage_options": {"warm": {}}})
 
 
+def test_warm_multiplier_policy_has_a_final_entry_over_the_objectives() -> None:
+    cfg = LadderConfig.from_dict({"warm_multipliers": {
+        "initialize": False, "time": True, "torque": False, "final": True}})
+    torque = Stage(6, 1e-3, "torque")
+    assert not cfg.wants_multipliers(torque, final=False)
+    assert cfg.wants_multipliers(torque, final=True)
+    assert cfg.wants_multipliers(Stage(1, 1e2, "time"), final=False)
+    without = LadderConfig.from_dict({"warm_multipliers": {"torque": False}})
+    assert not without.wants_multipliers(torque, final=True)  # no "final": the objective's
+    with pytest.raises(ValueError, match=r"warm_multipliers: unknown stage kinds \['last'\]"):
+        LadderConfig.from_dict({"warm_multipliers": {"last": True}})
+
+
 def test_robot_section_merges_over_the_ladder(tmp_path, monkeypatch) -> None:
     from traj_gen.optimize.planner import PlannerSettings
 

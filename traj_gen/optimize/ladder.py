@@ -10,7 +10,8 @@ instead was measured to fail: at eps >= 10 contact is barely enforced, so that d
 unphysically short and the cap then makes the torque stages (nearly) infeasible.
 
 Warm start: every stage starts from the previous stage's primal point. Multipliers are
-passed too when the policy for that stage's objective says so; if such a stage fails, it is
+passed too when the policy for that stage's objective says so (``warm_multipliers``; its
+optional "final" entry decides for the last stage); if such a stage fails, it is
 retried once from the same primal point with cold multipliers (the fallback), and with the
 ``fallback_options`` of its objective if it has any. An objective with fallback options is
 retried even when its first solve was cold (stage 0: its options are the measured fast
@@ -87,7 +88,8 @@ class LadderConfig:
     max_iter_first: int = 3000
     max_iter: int = 1500
     feasibility_tol: float = 1e-6
-    # per objective: pass the previous stage's multipliers?
+    # per objective: pass the previous stage's multipliers? "final" (optional) decides for
+    # the last stage, over its objective's entry.
     warm_multipliers: dict[str, bool] = field(
         default_factory=lambda: {"initialize": False, "time": True, "torque": False})
     warm_extra: dict[str, Any] = field(default_factory=lambda: {
@@ -101,7 +103,7 @@ class LadderConfig:
     timing_statistics: bool = False
     # The pace guard (module docstring); None turns it off. It judges a warm solve only
     # after slow_warm_grace s: on small problems a wrong trip costs more than it can save.
-    slow_warm_factor: float | None = 10.0
+    slow_warm_factor: float | None = 4.0
     slow_warm_grace: float = 60.0  # s
     # Raw Ipopt options per kind of stage, over everything above: STAGE_KINDS name the
     # stages of one objective, and "final" the last stage (applied after its objective's).
@@ -124,12 +126,18 @@ class LadderConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown ladder options {unknown}")
-        for key, allowed in (("stage_options", STAGE_KINDS), ("fallback_options", OBJECTIVES)):
+        for key, allowed in (("stage_options", STAGE_KINDS), ("fallback_options", OBJECTIVES),
+                             ("warm_multipliers", (*OBJECTIVES, "final"))):
             kinds = sorted(set(data.get(key) or {}) - set(allowed))
             if kinds:
                 raise ValueError(f"ladder.{key}: unknown stage kinds {kinds}; allowed: "
                                  f"{list(allowed)}")
         return cls(**data)
+
+    def wants_multipliers(self, stage: Stage, final: bool) -> bool:
+        """Does ``stage`` start from the previous stage's multipliers, where it has them?"""
+        policy = "final" if final and "final" in self.warm_multipliers else stage.objective
+        return bool(self.warm_multipliers.get(policy, False))
 
     def options_for(self, stage: Stage, final: bool, warm_multipliers: bool) -> dict[str, Any]:
         """The raw Ipopt options of one solve of ``stage``, over SolveOptions' named fields."""
@@ -256,7 +264,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             cap = cfg.time_cap_factor * (t_max if t_max is not None else problem.duration())
         problem.set_stage(st.eps, w_time, w_torque, cap)
         final = st is stages[-1]
-        use_mult = bool(cfg.warm_multipliers.get(st.objective, False)) and warm is not None \
+        use_mult = cfg.wants_multipliers(st, final) and warm is not None \
             and warm.has_multipliers
         snap = _snapshot(problem.m)
         fallback = dict(cfg.fallback_options.get(st.objective) or {})
