@@ -195,13 +195,15 @@ def test_pace_guard_limit_grace_and_off_switch():
 
     previous = StageStats(2, 10.0, "time", "solved", True, 100, 20.0, 1.0, 0.0)
     guard = _PaceGuard.after(previous, LadderConfig())
-    assert guard.limit == pytest.approx(2.0) and guard.grace == 60.0  # 10 x 0.2 s
+    assert guard.limit == pytest.approx(0.8) and guard.grace == 60.0  # 4 x 0.2 s
+    assert _PaceGuard.after(previous, LadderConfig(slow_warm_factor=10.0)).limit == \
+        pytest.approx(2.0)
     assert _PaceGuard.after(previous, LadderConfig(slow_warm_factor=None)) is None
     assert _PaceGuard.after(replace(previous, iterations=0), LadderConfig()) is None
     # A previous stage slowed by its own degenerate stretch: its median iteration, not its
-    # mean, sets the limit (10 x 0.05 s, not 10 x 0.2 s).
+    # mean, sets the limit (4 x 0.05 s, not 4 x 0.2 s).
     slowed = replace(previous, profile={"ms_per_iteration": 50.0})
-    assert _PaceGuard.after(slowed, LadderConfig()).limit == pytest.approx(0.5)
+    assert _PaceGuard.after(slowed, LadderConfig()).limit == pytest.approx(0.2)
     for grace, trips in ((0.0, True), (1e9, False)):  # every iteration is over a 0 s limit
         guard = _PaceGuard(0.0, 0.2, 2, grace=grace)
         ticks = []
