@@ -118,6 +118,24 @@ def test_two_feet_union_flight_and_shares():
     assert d["slip_share_of_contact"] == 0.0
 
 
+def test_unloaded_time_ignores_a_foot_skimming_inside_the_contact_band():
+    """No force at all, one foot 5 mm above the ground throughout: no flight by the
+    contact definition (the foot is within 1 cm), the whole horizon by load."""
+    t, node_times = time_line(3)
+    heights = np.stack([np.full_like(t, 0.005), np.full_like(t, 0.2)], 1)
+    report = contact_phases(t, heights, np.zeros((len(t), 2)), node_times,
+                            np.zeros((len(node_times) - 1, 2)), load_threshold=1.0,
+                            feet=("left_foot", "right_foot"))
+    assert report.air_time == pytest.approx(0.0, abs=1e-12)
+    assert iv.measure(report.unloaded) == pytest.approx(1.0, abs=1e-9)
+    loaded = np.zeros((len(node_times) - 1, 2))
+    loaded[: len(loaded) // 2, 0] = 5.0  # the left foot loaded over the first half of nodes
+    half = contact_phases(t, heights, np.zeros((len(t), 2)), node_times, loaded,
+                          load_threshold=1.0, feet=("left_foot", "right_foot"))
+    assert iv.measure(half.unloaded) == pytest.approx(1.0 - node_times[len(loaded) // 2],
+                                                      abs=1e-9)
+
+
 def _force(direction_deg: float, ratio: float, mu: float, lam_z: float) -> np.ndarray:
     a = np.deg2rad(direction_deg)
     lam_t = ratio * mu * lam_z

@@ -137,9 +137,13 @@ def test_figure_5_4_reads_the_thesis_column_the_swing_constraint_selects(biped, 
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[1:-1]]
             for line in text.split("## Figure 5.4")[1].splitlines()
             if line.startswith("| biped_steady_")}
-    assert rows["biped_steady_with"][2] == "5 cm" and rows["biped_steady_with"][7] == "run"
+    assert rows["biped_steady_with"][2] == "5 cm" and rows["biped_steady_with"][8] == "run"
     assert rows["biped_steady_without"][2] == "without"
-    assert rows["biped_steady_without"][7] == "walk"
+    assert rows["biped_steady_without"][8] == "walk"
     assert rows["biped_steady_with"][4] == rows["biped_steady_without"][4] == gait
-    verdicts = sorted(r[8] for r in rows.values())
+    assert rows["biped_steady_with"][5] == f"{gait} (seed 0)"  # the only, so the optimum
+    by_load = summarize(steady_like({"left_foot": 0.5, "right_foot": 0.5}), biped)
+    assert rows["biped_steady_with"][10] == by_load["gait_by_load"]
+    assert rows["biped_steady_with"][11].startswith(f"{100 * by_load['unloaded_share']:.2f}")
+    verdicts = sorted(r[9] for r in rows.values())
     assert verdicts == ["**no** (0 of 1)", "yes"]

@@ -293,9 +293,14 @@ def figure_5_4(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
              "reading: walks at 0.5 and 1 m/s, runs at 2 and 4 m/s without (5.2), runs at "
              "every speed with it; walk-run transition at Fr ~ 0.5 (v ~ 1.42 m/s). Froude "
              "number v^2 / (g l), l = leg length (docs/analysis.md).", "",
+             "A second reading uses the forces alone (flight = no foot loaded): an unloaded "
+             "foot skimming within the 1 cm band makes a walk by the first reading that is "
+             "airborne by load.", "",
              "| experiment | v [m/s] | (5.2) | seeds solved / tried | ours: gait per seed | "
-             "Froude | air share [% of the period] | thesis | agrees |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "ours: the optimum (lowest J) | Froude | air share [% of the period] | thesis | "
+             "agrees (seeds) | by load alone: gait per seed | no foot loaded [% of the "
+             "period] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for index, sums in sorted(steady, key=lambda x: (_swing_height(x[0]["request"]) > 0,
                                                      x[0]["request"]["target_speed"])):
         req = index["request"]
@@ -303,8 +308,12 @@ def figure_5_4(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
         _, ref = _thesis_ref(index, refs)
         thesis = ref.get("gait_with_5_2" if with_52 else "gait_without_5_2")
         gaits = [sums[k]["gait"] for k in sorted(sums)]
+        best = index.get("optimum_seed")
+        optimum = f"{sums[best]['gait']} (seed {best})" if best in sums else "-"
         froude = [s["froude"] for s in sums.values()]
         air = [100 * s["air_time"] / s["duration"] for s in sums.values() if s["duration"]]
+        by_load = [sums[k].get("gait_by_load", "-") for k in sorted(sums)]
+        unloaded = [100 * s["unloaded_share"] for s in sums.values() if "unloaded_share" in s]
         agrees = "-" if not gaits or thesis is None else (
             "yes" if all(g == thesis for g in gaits) else
             f"**no** ({sum(g == thesis for g in gaits)} of {len(gaits)})")
@@ -312,9 +321,11 @@ def figure_5_4(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
             + _min_impulse_note(req).replace(", min foot impulse", ", min impulse")
         lines.append(f"| {index['experiment']} | {req['target_speed']:g} | {label} | "
                      f"{index['success_count']} / {index['seed_count']} | "
-                     f"{', '.join(gaits) or '-'} | "
+                     f"{', '.join(gaits) or '-'} | {optimum} | "
                      f"{_side_cell(froude, None) if froude else '-'} | "
-                     f"{_side_cell(air, None) if air else '-'} | {thesis or '-'} | {agrees} |")
+                     f"{_side_cell(air, None) if air else '-'} | {thesis or '-'} | {agrees} | "
+                     f"{', '.join(by_load) or '-'} | "
+                     f"{_side_cell(unloaded, None) if unloaded else '-'} |")
     return [*lines, ""]
 
 

@@ -87,6 +87,12 @@ class PhaseReport:
         return iv.complement(self.contact, self.start, self.end)
 
     @property
+    def unloaded(self) -> np.ndarray:
+        """Time during which no foot is loaded: flight by the forces alone, without the
+        contact_height band (a foot skimming within it counts as contact in ``flight``)."""
+        return iv.complement(iv.union(*(f.loaded for f in self.feet)), self.start, self.end)
+
+    @property
     def contact_time(self) -> float:
         return iv.measure(self.contact)
 

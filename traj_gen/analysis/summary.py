@@ -69,6 +69,11 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
         "flight_phases": gait_class.flight_phases.tolist(),
         "longest_flight": gait_class.longest_flight,
         "gait": gait_class.gait,
+        # the same rule on the forces alone: a foot skimming within contact_height unloaded
+        # makes a "walk" above that is airborne by load
+        "gait_by_load": gait.classify_gait(phases.unloaded, min_flight).gait,
+        "unloaded_share": float(iv.measure(phases.unloaded) / phases.duration)
+        if phases.duration > 0 else float("nan"),
         "average_velocity": v_avg,
         "mean_speed": float(np.sum(w * v) / np.sum(w)),
         "peak_speed": float(np.max(v)),
