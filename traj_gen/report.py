@@ -312,8 +312,8 @@ def figure_5_4(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
         optimum = f"{sums[best]['gait']} (seed {best})" if best in sums else "-"
         froude = [s["froude"] for s in sums.values()]
         air = [100 * s["air_time"] / s["duration"] for s in sums.values() if s["duration"]]
-        by_load = [sums[k].get("gait_by_load", "-") for k in sorted(sums)]
-        unloaded = [100 * s["unloaded_share"] for s in sums.values() if "unloaded_share" in s]
+        by_load = [sums[k]["gait_by_load"] for k in sorted(sums)]
+        unloaded = [100 * s["unloaded_share"] for s in sums.values()]
         agrees = "-" if not gaits or thesis is None else (
             "yes" if all(g == thesis for g in gaits) else
             f"**no** ({sum(g == thesis for g in gaits)} of {len(gaits)})")

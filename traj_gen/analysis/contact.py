@@ -114,6 +114,11 @@ class PhaseReport:
         return _ratio(self.air_time, self.duration)
 
     @property
+    def unloaded_share(self) -> float:
+        """Time with no foot loaded / trajectory duration."""
+        return _ratio(iv.measure(self.unloaded), self.duration)
+
+    @property
     def slip_share(self) -> float:
         """Slip time / contact time (Tables 6.1, 6.2: 'slip ... of the contact duration')."""
         return _ratio(self.slip_time, self.contact_time)

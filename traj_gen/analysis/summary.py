@@ -72,8 +72,7 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
         # the same rule on the forces alone: a foot skimming within contact_height unloaded
         # makes a "walk" above that is airborne by load
         "gait_by_load": gait.classify_gait(phases.unloaded, min_flight).gait,
-        "unloaded_share": float(iv.measure(phases.unloaded) / phases.duration)
-        if phases.duration > 0 else float("nan"),
+        "unloaded_share": phases.unloaded_share,
         "average_velocity": v_avg,
         "mean_speed": float(np.sum(w * v) / np.sum(w)),
         "peak_speed": float(np.max(v)),
