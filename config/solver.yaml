@@ -30,12 +30,17 @@ ladder:
   print_level: 0
   stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
-  slow_warm_factor: 4.0      # a warm-multiplier solve whose mean s/iteration is > 4x the previous
-  slow_warm_grace: 60.0      # stage's median, judged after 60 s, is dropped for the cold retry;
-                             # null: off. 4, not 10: biped 45 deg turn N=100, seeds 0/1: 1961 ->
-                             # 1204 s and 1150 -> 766 s (same optima); steady 2 m/s seed 1
-                             # -30 s, seed 0 and monopod N=50 4 cases x 2 seeds unchanged (no
-                             # trip; same optima). bench/findings.md, eleventh session
+  slow_warm_factor: 4.0      # a warm-multiplier solve whose pace is > 4x the previous stage's
+  slow_warm_grace: 40.0      # median s/iteration, judged after 40 s, is dropped for the cold
+  slow_warm_window: 10       # retry; its pace: the median of its last 10 iterations (null: its
+                             # mean since the start); factor null: off. 4, not 10: biped 45 deg
+                             # turn N=100, seeds 0/1: 1961 -> 1204 s and 1150 -> 766 s (same
+                             # optima; eleventh session). The window: the same turns 1204 ->
+                             # 977 s and 766 -> 601 s (same optima), monopod pyramid mu 1.0
+                             # seed 2 109 -> 57 s; 40 s, not 20: at 20 the steady state's seed
+                             # 1 lost its optimum (J 10.13 -> 14.39), at 40 it kept it (428 ->
+                             # 370 s). Monopod N=50 4 cases x 2 seeds and the steady state's
+                             # seed 0: no trip, unchanged. bench/findings.md, twelfth session
   stage_options:             # raw Ipopt options per kind of stage (docs/formulation.md)
     time:                    # tol: an intermediate stage only hands the next one its start:
       tol: 1.0e-4            # monopod N=50, seeds 0/1: 833 -> 497 and 974 -> 556 iterations

@@ -195,7 +195,8 @@ def test_pace_guard_limit_grace_and_off_switch():
 
     previous = StageStats(2, 10.0, "time", "solved", True, 100, 20.0, 1.0, 0.0)
     guard = _PaceGuard.after(previous, LadderConfig())
-    assert guard.limit == pytest.approx(0.8) and guard.grace == 60.0  # 4 x 0.2 s
+    assert guard.limit == pytest.approx(0.8) and guard.grace == 40.0  # 4 x 0.2 s
+    assert guard.window == 10
     assert _PaceGuard.after(previous, LadderConfig(slow_warm_factor=10.0)).limit == \
         pytest.approx(2.0)
     assert _PaceGuard.after(previous, LadderConfig(slow_warm_factor=None)) is None
@@ -287,3 +288,30 @@ def test_self_paced_guard_judges_against_its_own_first_iterations():
             ticks.append(guard.tick())
         assert guard.reference is not None and guard.limit == pytest.approx(3 * guard.reference)
         assert ticks[-1] is trips and not any(ticks[:n + 1])
+
+
+def test_pace_guard_window_sees_a_crawl_the_mean_still_hides(monkeypatch):
+    """A solve healthy for 100 iterations (0.1 s each), then crawling at 1 s per
+    iteration: with a 0.45 s limit the median of the last 10 trips on the 5th slow
+    iteration; the mean since the start stays under the limit until the 64th."""
+    from traj_gen.optimize import ladder
+
+    clock = [0.0]
+    monkeypatch.setattr(ladder.time, "monotonic", lambda: clock[0])
+
+    def slow_iteration_that_trips(window):
+        guard = ladder._PaceGuard(0.45, 0.1, 2, grace=0.0, window=window)
+        guard.tick()  # iteration 0
+        for _ in range(100):
+            clock[0] += 0.1
+            assert not guard.tick()
+        for k in range(1, 200):
+            clock[0] += 1.0
+            if guard.tick():
+                return k, guard.describe()
+        return None, ""
+
+    k, why = slow_iteration_that_trips(10)
+    assert k == 5 and "the median of its last 10" in why, (k, why)
+    k, why = slow_iteration_that_trips(None)
+    assert k == 64 and "its mean" in why, (k, why)

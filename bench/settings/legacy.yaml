@@ -25,6 +25,7 @@ ladder:
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
   slow_warm_factor: 10.0     # a warm-multiplier solve whose mean s/iteration is > 10x the previous
   slow_warm_grace: 60.0      # stage's, judged after 60 s, is dropped for the cold retry; null: off
+  slow_warm_window: null     # the mean since the start (cc319b8 had no window)
 # cc319b8 had no coarse start: the variant turns off the one config/solver.yaml's tasks ask for
 # (bench/worker.py reads seeding.coarse from here; no section = off).
 seeding:

@@ -25,14 +25,17 @@ one a good start, so it need not be solved to the final tol.
 Pace guard: a multiplier warm start can make every iteration far more expensive (measured on
 the biped turn's seed 1, stage 1, with the old 1e-9 bound pushes: 16.6 s per iteration
 against 0.4-0.8 s in the stages around it, and 0.37 s for the cold retry of the same stage).
-So a warm-multiplier solve whose mean time per iteration exceeds ``slow_warm_factor`` times
-the previous stage's median is stopped and the stage falls back to cold multipliers at once. It
-judges a solve only after 10 iterations and ``slow_warm_grace`` s (60): at biped N = 30 a
-stage of 0.8 s iterations after one of 0.08 s tripped a factor of 10, and the cold retry took
-1437 iterations, more than the warm solve could have cost. It needs a backend that calls the
-iteration callback (casadi); the NL-file backends ignore it. A first solve with fallback
-options has no previous stage to compare with: its own first 10 iterations are the reference
-(``slow_start_factor``, ``slow_start_grace``). Measured on the biped's stage 0 at N = 100:
+So a warm-multiplier solve whose pace exceeds ``slow_warm_factor`` times the previous stage's
+median s/iteration is stopped and the stage falls back to cold multipliers at once. Its pace is
+the median of its last ``slow_warm_window`` (10) iterations: the crawl sets in after a healthy
+stretch, and a mean since the start lagged it by 30-110 s (biped N = 100, bench/findings.md,
+twelfth session). It judges a solve only after 10 iterations and ``slow_warm_grace`` s (40):
+at biped N = 30 a stage of 0.8 s iterations after one of 0.08 s tripped a factor of 10, and
+the cold retry took 1437 iterations, more than the warm solve could have cost. It needs a
+backend that calls the iteration callback (casadi); the NL-file backends ignore it. A first
+solve with fallback options has no previous stage to compare with: its own first 10
+iterations are the reference (``slow_start_factor``, ``slow_start_grace``; its pace is its
+mean). Measured on the biped's stage 0 at N = 100:
 iterations of 0.23-0.29 s for the first 40, then 1.3-1.8 s once the adaptive barrier update
 went degenerate (../shared/notes/solver-speed.md).
 
@@ -50,6 +53,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -104,7 +108,10 @@ class LadderConfig:
     # The pace guard (module docstring); None turns it off. It judges a warm solve only
     # after slow_warm_grace s: on small problems a wrong trip costs more than it can save.
     slow_warm_factor: float | None = 4.0
-    slow_warm_grace: float = 60.0  # s
+    slow_warm_grace: float = 40.0  # s
+    # The warm solve's pace: the median of its last this many iterations (None: its mean
+    # since the start).
+    slow_warm_window: int | None = 10
     # Raw Ipopt options per kind of stage, over everything above: STAGE_KINDS name the
     # stages of one objective, and "final" the last stage (applied after its objective's).
     stage_options: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -347,19 +354,25 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
 
 
 class _PaceGuard:
-    """Trips when the attempt's mean time per iteration, after at least MIN_ITERATIONS,
-    exceeds ``limit`` s. The mean since the first iteration, not a short window: a warm
-    torque stage of the monopod has stretches of 10x slower iterations and still converges
-    (measured: a 5-iteration window tripped there and the cold retry then hit max_iter)."""
+    """Trips when the attempt's pace, after at least MIN_ITERATIONS and ``grace`` s, exceeds
+    ``limit`` s per iteration. The pace is the median of the last ``window`` iterations, or
+    with ``window`` None the mean since the first. The grace keeps a short window from
+    tripping on the monopod's slow stretches: a warm torque stage there had 10x slower
+    iterations for a while and still converged (a 5-iteration window without a grace tripped
+    there, and the cold retry then hit max_iter)."""
 
     MIN_ITERATIONS = 10
 
     def __init__(self, limit: float | None, reference: float | None, reference_stage: int,
-                 grace: float = 0.0, factor: float | None = None) -> None:
+                 grace: float = 0.0, factor: float | None = None,
+                 window: int | None = None) -> None:
         self.limit, self.reference, self.reference_stage = limit, reference, reference_stage
         self.grace = grace
         self.factor = factor  # self-paced: limit = factor x this solve's first iterations
+        self.window = window
+        self.recent: deque[float] = deque(maxlen=window or 1)
         self.first: float | None = None
+        self.last = 0.0
         self.count = 0
         self.tripped: float | None = None  # the s per iteration that tripped it
 
@@ -377,7 +390,7 @@ class _PaceGuard:
         reference = (1e-3 * median_ms if median_ms else
                      previous.wall_time / previous.iterations)
         return cls(cfg.slow_warm_factor * reference, reference, previous.index,
-                   cfg.slow_warm_grace)
+                   cfg.slow_warm_grace, window=cfg.slow_warm_window)
 
     @classmethod
     def self_paced(cls, cfg: LadderConfig) -> _PaceGuard | None:
@@ -394,6 +407,8 @@ class _PaceGuard:
             self.first = now
         else:
             self.count += 1
+            self.recent.append(now - self.last)
+        self.last = now
         if self.limit is None and self.count == self.MIN_ITERATIONS:
             assert self.factor is not None
             self.reference = (now - self.first) / self.count
@@ -402,9 +417,10 @@ class _PaceGuard:
             return False
         if self.limit is not None and self.tripped is None \
                 and self.count >= self.MIN_ITERATIONS and now - self.first >= self.grace:
-            mean = (now - self.first) / self.count
-            if mean > self.limit:
-                self.tripped = mean
+            pace = float(np.median(self.recent)) if self.window \
+                else (now - self.first) / self.count
+            if pace > self.limit:
+                self.tripped = pace
         return self.tripped is not None
 
     def describe(self) -> str:
@@ -412,7 +428,8 @@ class _PaceGuard:
             return (f"solve slowed to {self.tripped:.3g} s per iteration (limit "
                     f"{self.limit:.3g} s: {self.factor:g}x its first {self.MIN_ITERATIONS} "
                     f"iterations, {self.reference:.3g} s)")
-        return (f"warm solve slowed to {self.tripped:.3g} s per iteration (limit "
+        pace = f"the median of its last {self.window}" if self.window else "its mean"
+        return (f"warm solve slowed to {self.tripped:.3g} s per iteration ({pace}; limit "
                 f"{self.limit:.3g} s; stage {self.reference_stage}: {self.reference:.3g} s)")
 
 
