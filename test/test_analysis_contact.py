@@ -136,6 +136,35 @@ def test_unloaded_time_ignores_a_foot_skimming_inside_the_contact_band():
                                                       abs=1e-9)
 
 
+def test_slip_share_by_load_counts_only_loaded_time():
+    """The left foot skims inside the 1 cm band all along (contact the whole horizon) and
+    slides at 1 m/s, loaded over the first 40 % of the nodes; the right foot stands loaded
+    and still over the last 20 %. By contact, the left foot slips for its loaded part of
+    a 1 s contact; by load, it slips over all of its loaded time, and the right foot
+    adds loaded time without slip."""
+    t, node_times = time_line(4)
+    n = len(node_times) - 1
+    heights = np.stack([np.full_like(t, 0.005), np.full_like(t, 0.2)], 1)
+    speeds = np.stack([np.full_like(t, 1.0), np.zeros_like(t)], 1)
+    force = np.zeros((n, 2))
+    a, b = int(0.4 * n), int(0.8 * n)
+    force[:a, 0] = 5.0
+    force[b:, 1] = 5.0
+    report = contact_phases(t, heights, speeds, node_times, force, load_threshold=1.0,
+                            feet=("left_foot", "right_foot"))
+    left_loaded = node_times[a]
+    right_loaded = node_times[-1] - node_times[b]
+    assert report.slip_time == pytest.approx(left_loaded, abs=1e-9)
+    assert report.contact_time == pytest.approx(1.0, abs=1e-9)
+    assert report.slip_share == pytest.approx(left_loaded, abs=1e-9)
+    assert report.loaded_time == pytest.approx(left_loaded + right_loaded, abs=1e-9)
+    assert report.slip_share_of_load == pytest.approx(
+        left_loaded / (left_loaded + right_loaded), abs=1e-9)
+    d = report.as_dict()
+    assert d["loaded_time"] == report.loaded_time
+    assert d["slip_share_of_load"] == report.slip_share_of_load
+
+
 def _force(direction_deg: float, ratio: float, mu: float, lam_z: float) -> np.ndarray:
     a = np.deg2rad(direction_deg)
     lam_t = ratio * mu * lam_z

@@ -78,3 +78,23 @@ def test_turn_table_is_the_committed_seeds_mean():
         mean = sum(m[key] for m in metrics) / len(metrics)
         assert _table_value(text, "biped_turn_right45_2ms", row) == pytest.approx(
             mean, abs=0.006), row
+
+
+def test_side_by_side_slip_share_by_load_is_the_committed_seeds_mean():
+    """The side-by-side's last column (slip share with contact counted by load alone) is
+    the committed turn seeds' slip time over loaded time."""
+    from traj_gen.analysis import contact
+
+    folder = RESULTS / "chapter5-6_runs" / "biped_turn_right45_2ms"
+    index = json.loads((folder / "results.json").read_text())
+    solved = [Trajectory.load(folder / r["file"]) for r in index["seeds"] if r["success"]]
+    robot = load_robot(solved[0].robot)
+    shares = []
+    for traj in solved:
+        phases = contact.trajectory_phases(traj, robot)
+        shares.append(100 * phases.slip_time / phases.loaded_time)
+    text = (RESULTS / "chapter5-6.md").read_text()
+    row = next(line for line in text.splitlines()
+               if line.startswith("| biped_turn_right45_2ms | "))
+    cell = row.strip("|").split("|")[-1].strip().strip("*")
+    assert float(cell.split()[0]) == pytest.approx(sum(shares) / len(shares), abs=0.006)

@@ -160,6 +160,12 @@ def _stats_table(sums: dict[int, dict], ref: dict[str, Any], is_turn: bool) -> l
     mean, _, std = _stats([100 * s["slip_share_of_contact"] for s in sums.values()])
     lines.append(f"| slip share [% of contact] | {_fmt(mean)} | | {_fmt(std)} | "
                  f"{_fmt(ref.get('slip_share_of_contact_pct'))} | |")
+    mean, _, std = _stats([1e3 * s["loaded_time"] for s in sums.values()])
+    lines.append(f"| contact by load alone [ms] | {_fmt(mean)} | | {_fmt(std)} | "
+                 f"{_fmt(ref.get('contact_mean_ms'))} | |")
+    mean, _, std = _stats([100 * s["slip_share_of_load"] for s in sums.values()])
+    lines.append(f"| slip share by load alone [% of loaded time] | {_fmt(mean)} | | "
+                 f"{_fmt(std)} | {_fmt(ref.get('slip_share_of_contact_pct'))} | |")
     loaded = [s["foot_load"] for s in sums.values() if "foot_load" in s]
     if loaded:
         for foot in sorted(loaded[0]["feet"]):
@@ -255,9 +261,13 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
              "Ours: mean +- std (population) over the solved seeds; the thesis's mean in "
              f"brackets; **bold**: more than {100 * DIFFERS:.0f} % off the thesis (the "
              "experiment's notes say why, or what was tried). Times in ms.", "",
+             "The last two columns count contact by the forces alone (a foot is in contact "
+             "when loaded, without the 1 cm band; docs/analysis.md), against the same thesis "
+             "columns.", "",
              "| experiment | seeds solved / tried | duration | air | contact | slip | "
-             "slip share [% of contact] | overshoot [deg] |",
-             "|---|---|---|---|---|---|---|---|"]
+             "slip share [% of contact] | overshoot [deg] | contact by load | "
+             "slip share by load [% of loaded time] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for index, sums in loaded:
         _, ref = _thesis_ref(index, refs)
         cells = [_side_cell([1e3 * s[key] for s in sums.values()],
@@ -266,6 +276,10 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
                                 ref.get("slip_share_of_contact_pct")))
         turns = [s["turn_system"]["overshoot_deg"] for s in sums.values() if "turn_system" in s]
         cells.append(_side_cell(turns, ref.get("overshoot_deg")) if turns else "-")
+        cells.append(_side_cell([1e3 * s["loaded_time"] for s in sums.values()],
+                                ref.get("contact_mean_ms")))
+        cells.append(_side_cell([100 * s["slip_share_of_load"] for s in sums.values()],
+                                ref.get("slip_share_of_contact_pct")))
         lines.append(f"| {index['experiment']} | {index['success_count']} / "
                      f"{index['seed_count']} | " + " | ".join(cells) + " |")
     return [*lines, ""]

@@ -87,10 +87,20 @@ class PhaseReport:
         return iv.complement(self.contact, self.start, self.end)
 
     @property
+    def loaded(self) -> np.ndarray:
+        """Time during which some foot is loaded: contact by the forces alone, without the
+        contact_height band."""
+        return iv.union(*(f.loaded for f in self.feet))
+
+    @property
     def unloaded(self) -> np.ndarray:
         """Time during which no foot is loaded: flight by the forces alone, without the
         contact_height band (a foot skimming within it counts as contact in ``flight``)."""
-        return iv.complement(iv.union(*(f.loaded for f in self.feet)), self.start, self.end)
+        return iv.complement(self.loaded, self.start, self.end)
+
+    @property
+    def loaded_time(self) -> float:
+        return iv.measure(self.loaded)
 
     @property
     def contact_time(self) -> float:
@@ -123,6 +133,13 @@ class PhaseReport:
         """Slip time / contact time (Tables 6.1, 6.2: 'slip ... of the contact duration')."""
         return _ratio(self.slip_time, self.contact_time)
 
+    @property
+    def slip_share_of_load(self) -> float:
+        """Slip time / loaded time: the share with contact counted by the forces alone (a
+        slip is loaded by definition, so an unloaded foot skimming the ground only adds
+        to the contact time above)."""
+        return _ratio(self.slip_time, self.loaded_time)
+
     def as_dict(self) -> dict[str, Any]:
         """Headline numbers (s and dimensionless shares), per foot and for the whole robot."""
         return {
@@ -133,6 +150,8 @@ class PhaseReport:
             "contact_share": self.contact_share,
             "air_share": self.air_share,
             "slip_share_of_contact": self.slip_share,
+            "loaded_time": self.loaded_time,
+            "slip_share_of_load": self.slip_share_of_load,
             "feet": {
                 f.name: {
                     "contact_time": f.contact_time,
