@@ -15,6 +15,7 @@ import argparse
 import json
 import os
 import statistics
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -24,6 +25,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # this checkout's traj_gen (bench/sweep.py says why)
 REQUEST = {"robot": "biped", "task": "steady-state", "target_speed": 2.0, "friction": "cone",
            "mu": 0.2, "extras": {"horizon": 1.0, "swing_height": 0.05}}
 

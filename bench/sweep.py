@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -28,6 +29,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
+# This checkout's traj_gen, not whichever one the venv was installed from: a sweep run from
+# a git worktree would otherwise measure the main checkout's code.
+sys.path.insert(0, str(ROOT))
 
 
 class _Tracing:
