@@ -35,6 +35,15 @@ ROWS = (  # (label, summary key, scale to the table's unit)
 )
 THESIS_KEYS = {"duration": "duration", "air_time": "air", "contact_time": "contact",
                "slip_time": "slip"}
+# (label, summary key, scale, thesis reference key): rows without a variance. The by-load
+# rows count contact by the forces alone, against the same thesis columns (docs/analysis.md).
+SHARE_ROWS = (
+    ("contact share [% of duration]", "contact_share", 100, "contact_share_pct"),
+    ("slip share [% of contact]", "slip_share_of_contact", 100, "slip_share_of_contact_pct"),
+    ("contact by load alone [ms]", "loaded_time", 1e3, "contact_mean_ms"),
+    ("slip share by load alone [% of loaded time]", "slip_share_of_load", 100,
+     "slip_share_of_contact_pct"),
+)
 
 
 def thesis_reference() -> dict[str, Any]:
@@ -154,18 +163,9 @@ def _stats_table(sums: dict[int, dict], ref: dict[str, Any], is_turn: bool) -> l
         tk = THESIS_KEYS[key]
         lines.append(f"| {label} | {_fmt(mean)} | {_fmt(var)} | {_fmt(std)} | "
                      f"{_fmt(ref.get(f'{tk}_mean_ms'))} | {_fmt(ref.get(f'{tk}_var_ms'))} |")
-    mean, _, std = _stats([100 * s["contact_share"] for s in sums.values()])
-    lines.append(f"| contact share [% of duration] | {_fmt(mean)} | | {_fmt(std)} | "
-                 f"{_fmt(ref.get('contact_share_pct'))} | |")
-    mean, _, std = _stats([100 * s["slip_share_of_contact"] for s in sums.values()])
-    lines.append(f"| slip share [% of contact] | {_fmt(mean)} | | {_fmt(std)} | "
-                 f"{_fmt(ref.get('slip_share_of_contact_pct'))} | |")
-    mean, _, std = _stats([1e3 * s["loaded_time"] for s in sums.values()])
-    lines.append(f"| contact by load alone [ms] | {_fmt(mean)} | | {_fmt(std)} | "
-                 f"{_fmt(ref.get('contact_mean_ms'))} | |")
-    mean, _, std = _stats([100 * s["slip_share_of_load"] for s in sums.values()])
-    lines.append(f"| slip share by load alone [% of loaded time] | {_fmt(mean)} | | "
-                 f"{_fmt(std)} | {_fmt(ref.get('slip_share_of_contact_pct'))} | |")
+    for label, key, scale, thesis in SHARE_ROWS:
+        mean, _, std = _stats([scale * s[key] for s in sums.values()])
+        lines.append(f"| {label} | {_fmt(mean)} | | {_fmt(std)} | {_fmt(ref.get(thesis))} | |")
     loaded = [s["foot_load"] for s in sums.values() if "foot_load" in s]
     if loaded:
         for foot in sorted(loaded[0]["feet"]):
