@@ -205,8 +205,14 @@ def test_pace_guard_limit_grace_and_off_switch():
     # mean, sets the limit (4 x 0.05 s, not 4 x 0.2 s).
     slowed = replace(previous, profile={"ms_per_iteration": 50.0})
     assert _PaceGuard.after(slowed, LadderConfig()).limit == pytest.approx(0.2)
+    # With the earlier stages' iteration times, their median: a stage whose cold retry
+    # crawled (its own median 2 s) does not loosen the limit for the next one.
+    crawled = replace(previous, profile={"ms_per_iteration": 2000.0})
+    earlier = [0.1] * 300 + [4.0] * 100
+    pooled = _PaceGuard.after(crawled, LadderConfig(), earlier)
+    assert pooled.limit == pytest.approx(0.4) and pooled.reference_from == "the earlier stages"
     for grace, trips in ((0.0, True), (1e9, False)):  # every iteration is over a 0 s limit
-        guard = _PaceGuard(0.0, 0.2, 2, grace=grace)
+        guard = _PaceGuard(0.0, 0.2, "stage 2", grace=grace)
         ticks = []
         for _ in range(_PaceGuard.MIN_ITERATIONS + 1):
             time.sleep(1e-3)
@@ -300,7 +306,7 @@ def test_pace_guard_window_sees_a_crawl_the_mean_still_hides(monkeypatch):
     monkeypatch.setattr(ladder.time, "monotonic", lambda: clock[0])
 
     def slow_iteration_that_trips(window):
-        guard = ladder._PaceGuard(0.45, 0.1, 2, grace=0.0, window=window)
+        guard = ladder._PaceGuard(0.45, 0.1, "stage 2", grace=0.0, window=window)
         guard.tick()  # iteration 0
         for _ in range(100):
             clock[0] += 0.1

@@ -253,6 +253,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
     stop = should_stop or (lambda: False)
 
     pace: _PaceGuard | None = None  # the guard of the solve running now, if any
+    earlier: list[float] = []  # s per iteration of every solve so far (the guard's reference)
     running: dict[str, Any] = {}  # the stage now solving, its start and iterations so far
 
     def callback(_it: int, _obj: float, inf: float) -> bool:
@@ -305,7 +306,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             if use_fallback:
                 extra.update(fallback)
             if mult and stats:
-                pace = _PaceGuard.after(stats[-1], cfg)
+                pace = _PaceGuard.after(stats[-1], cfg, earlier)
             elif attempt == 0 and fallback:
                 pace = _PaceGuard.self_paced(cfg)
             else:
@@ -342,6 +343,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             if ok or attempt == len(attempts) - 1 or res.status == "time_limit":
                 break
         stats.append(s)
+        for r in results:  # iteration 0's time is the setup before it
+            earlier.extend(t for t in (r.trace or {}).get("time", [])[1:] if math.isfinite(t))
         if progress is not None:
             progress(s)
         if not s.success:
@@ -363,10 +366,10 @@ class _PaceGuard:
 
     MIN_ITERATIONS = 10
 
-    def __init__(self, limit: float | None, reference: float | None, reference_stage: int,
+    def __init__(self, limit: float | None, reference: float | None, reference_from: str,
                  grace: float = 0.0, factor: float | None = None,
                  window: int | None = None) -> None:
-        self.limit, self.reference, self.reference_stage = limit, reference, reference_stage
+        self.limit, self.reference, self.reference_from = limit, reference, reference_from
         self.grace = grace
         self.factor = factor  # self-paced: limit = factor x this solve's first iterations
         self.window = window
@@ -377,19 +380,27 @@ class _PaceGuard:
         self.tripped: float | None = None  # the s per iteration that tripped it
 
     @classmethod
-    def after(cls, previous: StageStats, cfg: LadderConfig) -> _PaceGuard | None:
+    def after(cls, previous: StageStats, cfg: LadderConfig,
+              earlier: list[float] | None = None) -> _PaceGuard | None:
         """The guard for a warm solve following ``previous`` (None: off, or no reference).
 
-        The reference is the previous stage's median s/iteration where its profile has one,
-        else its mean: a stage that was itself slowed by a degenerate stretch (and then
-        retried) would otherwise set a limit that lets the next one degenerate unchecked
-        (biped N = 100, seed 0: stage 5's mean was 2.1 s/iteration, its median 0.33 s)."""
+        The reference is the median s/iteration over every iteration of the earlier stages
+        (``earlier``, from the iteration traces), else the previous stage's median where its
+        profile has one, else its mean. A stage that was itself slowed by a crawl would
+        otherwise set a limit that lets the next one crawl unchecked: biped N = 100, seed 0,
+        stage 5's mean was 2.1 s/iteration and its median 0.33 s; the 90 deg turn's stage 4
+        crawled in its cold retry (361 iterations in 1459 s), and its median then let stage
+        5's warm solve run at 4.6 s per iteration (bench/findings.md, twelfth session)."""
         if cfg.slow_warm_factor is None or previous.iterations <= 0:
             return None
         median_ms = (previous.profile or {}).get("ms_per_iteration")
-        reference = (1e-3 * median_ms if median_ms else
-                     previous.wall_time / previous.iterations)
-        return cls(cfg.slow_warm_factor * reference, reference, previous.index,
+        if earlier:
+            reference, where = float(np.median(earlier)), "the earlier stages"
+        elif median_ms:
+            reference, where = 1e-3 * median_ms, f"stage {previous.index}"
+        else:
+            reference, where = previous.wall_time / previous.iterations, f"stage {previous.index}"
+        return cls(cfg.slow_warm_factor * reference, reference, where,
                    cfg.slow_warm_grace, window=cfg.slow_warm_window)
 
     @classmethod
@@ -398,7 +409,7 @@ class _PaceGuard:
         first MIN_ITERATIONS set the reference (None: off)."""
         if cfg.slow_start_factor is None:
             return None
-        return cls(None, None, -1, cfg.slow_start_grace, cfg.slow_start_factor)
+        return cls(None, None, "", cfg.slow_start_grace, cfg.slow_start_factor)
 
     def tick(self) -> bool:
         """Called once per iteration (the first call is iteration 0); True stops the solve."""
@@ -430,7 +441,7 @@ class _PaceGuard:
                     f"iterations, {self.reference:.3g} s)")
         pace = f"the median of its last {self.window}" if self.window else "its mean"
         return (f"warm solve slowed to {self.tripped:.3g} s per iteration ({pace}; limit "
-                f"{self.limit:.3g} s; stage {self.reference_stage}: {self.reference:.3g} s)")
+                f"{self.limit:.3g} s; {self.reference_from}: {self.reference:.3g} s)")
 
 
 def _min_or_none(*values: float | None) -> float | None:
