@@ -20,7 +20,7 @@ from traj_gen.model import load_robot, parse_description
 from traj_gen.model.derivation import dynamics_signature
 from traj_gen.model.description import load_description
 from traj_gen.optimize.problem import Problem, ProblemSpec
-from traj_gen.optimize.verify import verify_trajectory
+from traj_gen.optimize.verify import failure_summary, verify_trajectory
 from traj_gen.trajectory import Trajectory
 
 REPO = Path(__file__).resolve().parents[1]
@@ -163,6 +163,7 @@ def test_verifier_checks_the_robot_reference(pair):
     rep_a = verify_trajectory(traj, absolute, friction="cone", mu=0.2, eps=1e-4)
     assert rep_b["checks"]["bounds"]["max"] == pytest.approx(math.radians(30.0))
     assert not rep_b["checks"]["bounds"]["passed"]
+    assert "bounds 0.52 > 1e-06" in failure_summary(rep_b)  # what a failed plan's message says
     assert rep_a["checks"]["bounds"]["passed"]
     assert (rep_b["hip_limit"], rep_a["hip_limit"]) == ("body", "absolute")
     assert "hip_limit_reference" not in rep_a["checks"]

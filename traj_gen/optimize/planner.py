@@ -26,7 +26,7 @@ from traj_gen.optimize.ladder import (
 from traj_gen.optimize.problem import Problem, ProblemSpec
 from traj_gen.optimize.seeding import seed_problem
 from traj_gen.optimize.settings import solver_settings
-from traj_gen.optimize.verify import VerifyTolerances, verify_trajectory
+from traj_gen.optimize.verify import VerifyTolerances, failure_summary, verify_trajectory
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import get_task
 from traj_gen.trajectory import StageStats, Trajectory
@@ -189,7 +189,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
         if report["passed"]:
             return traj
         attempts.append(SeedAttempt(seed, result.stages,
-                                    f"seed {seed}: verification failed: {report['failed']}",
+                                    f"seed {seed}: verification failed: {failure_summary(report)}",
                                     report))
     tried = ", ".join(a.message for a in attempts) or "no seed tried"
     raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts,

@@ -67,6 +67,13 @@ def _check(report: dict, name: str, value: float, tol: float, **info: Any) -> No
                               **info}
 
 
+def failure_summary(report: dict[str, Any]) -> str:
+    """The failed checks with their worst values against their tolerances, for messages:
+    "bounds 3.2e-05 > 1e-06"."""
+    return ", ".join(f"{name} {report['checks'][name]['max']:.2g} > "
+                     f"{report['checks'][name]['tol']:.2g}" for name in report["failed"])
+
+
 def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: float, eps: float,
                       horizon: float | None = None,
                       tolerances: VerifyTolerances | None = None,
