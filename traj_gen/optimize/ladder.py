@@ -390,7 +390,8 @@ class _PaceGuard:
         otherwise set a limit that lets the next one crawl unchecked: biped N = 100, seed 0,
         stage 5's mean was 2.1 s/iteration and its median 0.33 s; the 90 deg turn's stage 4
         crawled in its cold retry (361 iterations in 1459 s), and its median then let stage
-        5's warm solve run at 4.6 s per iteration (bench/findings.md, twelfth session)."""
+        5's warm solve run at 4.6 s per iteration; with this reference that solve tripped
+        and the stage took 87 s (bench/findings.md, twelfth session)."""
         if cfg.slow_warm_factor is None or previous.iterations <= 0:
             return None
         median_ms = (previous.profile or {}).get("ms_per_iteration")
