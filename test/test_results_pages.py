@@ -37,9 +37,10 @@ def test_committed_trajectory_passes_the_verifier(path: Path):
 
 
 def test_committed_runs_resume_as_the_same_problems():
-    """`traj-gen run ... --out docs/results/chapter5-6_runs --resume` would solve nothing: every
-    committed seed poses its preset's problem, the apex tasks from the committed steady
-    optimum (numbers, not the file they were first read from)."""
+    """`traj-gen run ... --out docs/results/chapter5-6_runs --resume` would solve no committed
+    seed again: every committed trajectory poses its preset's problem, the apex tasks from
+    the committed steady optimum (numbers, not the file they were first read from). A seed
+    recorded as failed has no file; a resume tries it again."""
     from dataclasses import replace
 
     from traj_gen.runner import load_experiment, same_problem
@@ -54,7 +55,7 @@ def test_committed_runs_resume_as_the_same_problems():
         request = exp.request
         if request.task != "steady-state":
             request = replace(request, extras={**request.extras, "apex": apex.as_extras()})
-        for rec in index["seeds"]:
+        for rec in (r for r in index["seeds"] if r["success"]):
             path = index_path.parent / rec["file"]
             assert same_problem(path, replace(request, seeds=[rec["seed"]])), path
 
