@@ -30,10 +30,10 @@ ladder:
   print_level: 0
   stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
-  slow_warm_factor: 4.0      # a warm-multiplier solve whose pace is > 4x the previous stage's
-  slow_warm_grace: 40.0      # median s/iteration, judged after 40 s, is dropped for the cold
-  slow_warm_window: 10       # retry; its pace: the median of its last 10 iterations (null: its
-                             # mean since the start); factor null: off. 4, not 10: biped 45 deg
+  slow_warm_factor: 4.0      # a warm-multiplier solve whose pace is > 4x the median s/iteration
+  slow_warm_grace: 40.0      # of the plan's earlier stages, judged after 40 s, is dropped for the
+  slow_warm_window: 10       # cold retry; its pace: the median of its last 10 iterations (null:
+                             # its mean since the start); factor null: off. 4, not 10: biped 45 deg
                              # turn N=100, seeds 0/1: 1961 -> 1204 s and 1150 -> 766 s (same
                              # optima; eleventh session). The window: the same turns 1204 ->
                              # 977 s and 766 -> 601 s (same optima), monopod pyramid mu 1.0

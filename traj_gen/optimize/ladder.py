@@ -25,8 +25,9 @@ one a good start, so it need not be solved to the final tol.
 Pace guard: a multiplier warm start can make every iteration far more expensive (measured on
 the biped turn's seed 1, stage 1, with the old 1e-9 bound pushes: 16.6 s per iteration
 against 0.4-0.8 s in the stages around it, and 0.37 s for the cold retry of the same stage).
-So a warm-multiplier solve whose pace exceeds ``slow_warm_factor`` times the previous stage's
-median s/iteration is stopped and the stage falls back to cold multipliers at once. Its pace is
+So a warm-multiplier solve whose pace exceeds ``slow_warm_factor`` times the median
+s/iteration of the plan's earlier stages (_PaceGuard.after) is stopped and the stage falls
+back to cold multipliers at once. Its pace is
 the median of its last ``slow_warm_window`` (10) iterations: the crawl sets in after a healthy
 stretch, and a mean since the start lagged it by 30-110 s (biped N = 100, bench/findings.md,
 twelfth session). It judges a solve only after 10 iterations and ``slow_warm_grace`` s (40):
