@@ -27,18 +27,17 @@ the biped turn's seed 1, stage 1, with the old 1e-9 bound pushes: 16.6 s per ite
 against 0.4-0.8 s in the stages around it, and 0.37 s for the cold retry of the same stage).
 So a warm-multiplier solve whose pace exceeds ``slow_warm_factor`` times the median
 s/iteration of the plan's earlier stages (_PaceGuard.after) is stopped and the stage falls
-back to cold multipliers at once. Its pace is
-the median of its last ``slow_warm_window`` (10) iterations: the crawl sets in after a healthy
-stretch, and a mean since the start lagged it by 30-110 s (biped N = 100, bench/findings.md,
-twelfth session). It judges a solve only after 10 iterations and ``slow_warm_grace`` s (40):
-at biped N = 30 a stage of 0.8 s iterations after one of 0.08 s tripped a factor of 10, and
-the cold retry took 1437 iterations, more than the warm solve could have cost. It needs a
-backend that calls the iteration callback (casadi); the NL-file backends ignore it. A first
-solve with fallback options has no previous stage to compare with: its own first 10
-iterations are the reference (``slow_start_factor``, ``slow_start_grace``; its pace is its
-mean). Measured on the biped's stage 0 at N = 100:
-iterations of 0.23-0.29 s for the first 40, then 1.3-1.8 s once the adaptive barrier update
-went degenerate (../shared/notes/solver-speed.md).
+back to cold multipliers at once. Its pace is the median of its last ``slow_warm_window``
+(10) iterations: the crawl sets in after a healthy stretch, and a mean since the start lagged
+it by 30-150 s (biped N = 100, bench/findings.md, twelfth session). It judges a solve only
+after 10 iterations and ``slow_warm_grace`` s (40): at biped N = 30 a stage of 0.8 s
+iterations after one of 0.08 s tripped a factor of 10, and the cold retry took 1437
+iterations, more than the warm solve could have cost. It needs a backend that calls the
+iteration callback (casadi); the NL-file backends ignore it. A first solve with fallback
+options has no previous stage to compare with: its own first 10 iterations are the
+reference (``slow_start_factor``, ``slow_start_grace``; its pace is its mean). Measured on
+the biped's stage 0 at N = 100: iterations of 0.23-0.29 s for the first 40, then 1.3-1.8 s
+once the adaptive barrier update went degenerate (../shared/notes/solver-speed.md).
 
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
