@@ -31,7 +31,8 @@ def test_committed_trajectory_passes_the_verifier(path: Path):
     traj = Trajectory.load(path)
     req = traj.request
     report = verify_trajectory(traj, load_robot(traj.robot), friction=req["friction"],
-                               mu=req["mu"], eps=req["final_eps"], horizon=req["horizon"])
+                               mu=req["mu"], eps=req["final_eps"], horizon=req["horizon"],
+                               coordinate_bounds=req.get("coordinate_bounds"))
     assert report["passed"], report.get("failed")
     assert traj.n_nodes == req["nodes"]
 

@@ -175,6 +175,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                "hip_limit": problem.robot.hip_limit,
                "seeding": settings.seeding, "coarse_start": coarse_record,
                "task_params": params.__dict__,
+               "coordinate_bounds": {c: list(b) for c, b in
+                                     problem.coordinate_bounds.items()},
                "fallbacks": result.fallbacks, "elapsed_s": time.monotonic() - t_start,
                "timings": timings}
         traj = extract_trajectory(problem, task.name, req, result.stages, size)
@@ -182,7 +184,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
         report = verify_trajectory(traj, problem.robot, friction=request.friction,
                                    mu=request.mu, eps=cfg.final_eps,
                                    horizon=problem.spec.horizon, tolerances=settings.verify,
-                                   impulse_floors=problem.impulse_floors)
+                                   impulse_floors=problem.impulse_floors,
+                                   coordinate_bounds=problem.coordinate_bounds)
         add_task_checks(report, task.check(traj, params, problem.bw, cfg.final_eps))
         traj.verification = report
         lap("extract_verify_s")

@@ -86,6 +86,9 @@ class Problem:
         self._foot_vel_cache: dict[tuple[int, int], list] = {}
         # Minimum window impulses a task imposed (impulse.py); the verifier checks the same.
         self.impulse_floors: tuple[ImpulseFloor, ...] = ()
+        # Every coordinate's bounds as set last (the robot's, or a task's override): the
+        # verifier checks these, not the robot yaml's (a turn widens psi's).
+        self.coordinate_bounds: dict[str, tuple[float, float]] = {}
         self._build()
 
     # ----- construction -------------------------------------------------------------------
@@ -234,6 +237,7 @@ class Problem:
     def set_bounds(self, name: str, lo: float, hi: float) -> None:
         """Bound coordinate ``name`` at every sample (SI); a task may override x, y or psi."""
         m, i = self.m, self.ci(name)
+        self.coordinate_bounds[name] = (float(lo), float(hi))
         for n in m.N:
             m.q0[n, i].setlb(lo)
             m.q0[n, i].setub(hi)

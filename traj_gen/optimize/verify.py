@@ -14,6 +14,8 @@ Checks (units; tolerances from config/solver.yaml ``verify``, defaults below):
     friction       the friction model's own products (times BW) <= eps  [N*m/s]
     motor          |tau/tau_max + omega/omega_max| <= 1 at colloc. pts  [-]
     bounds         q within bounds, (3.40) joint limits, |grf| <= 10 BW  [SI]
+                   (q's bounds: the problem's, ``coordinate_bounds``, where a task overrode
+                   the robot yaml's; a turn widens psi's to 90 deg past both headings)
                    (the robot's own rows, so the hip limit's reference is the robot yaml's;
                    a trajectory that records another ``hip_limit`` fails
                    ``hip_limit_reference``: it was solved under a different (3.40))
@@ -25,7 +27,7 @@ tolerance means a product can exceed eps by ~1e-6 relative).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -77,8 +79,14 @@ def failure_summary(report: dict[str, Any]) -> str:
 def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: float, eps: float,
                       horizon: float | None = None,
                       tolerances: VerifyTolerances | None = None,
-                      impulse_floors: Sequence[ImpulseFloor] = ()) -> dict[str, Any]:
+                      impulse_floors: Sequence[ImpulseFloor] = (),
+                      coordinate_bounds: Mapping[str, Sequence[float]] | None = None,
+                      ) -> dict[str, Any]:
     """Return {"passed": bool, "eps": eps, "checks": {name: {max, tol, passed}}}.
+
+    ``coordinate_bounds``: coordinate -> (lower, upper), SI, as the problem set them
+    (Problem.coordinate_bounds; a saved trajectory records them in its request); a
+    coordinate not in it, or None, is checked against the robot's bounds.
 
     ``impulse_floors``: the minimum window impulses the problem imposed (Problem.impulse_floors);
     none, no check.
@@ -168,8 +176,9 @@ def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: floa
     _check(report, "motor", float(np.max(motor, initial=0.0)), tol.motor)
 
     # --- bounds: coordinates, joint limits (3.40), GRF and torque boxes
-    lo = np.array([robot.bounds[c][0] for c in traj.coordinates])
-    hi = np.array([robot.bounds[c][1] for c in traj.coordinates])
+    box = {**robot.bounds, **(coordinate_bounds or {})}
+    lo = np.array([box[c][0] for c in traj.coordinates])
+    hi = np.array([box[c][1] for c in traj.coordinates])
     qv = max(float(np.max(lo - traj.q)), float(np.max(traj.q - hi)), 0.0)
     jl = 0.0
     for _, row, low, up in robot.joint_limits:
