@@ -128,3 +128,20 @@ def test_heading_figure_draws_the_tables_numbers():
     # The wrong-way swing of a right turn is to the left: psi above its start.
     assert under.get_ydata()[0] == pytest.approx(table["initial_deg"] + table["undershoot_deg"])
     assert under.get_xdata()[0] == pytest.approx(table["undershoot_time"])
+
+
+def test_friction_budget_of_hand_made_forces():
+    from traj_gen.analysis.turning import friction_budget
+
+    # 4 nodes of 0.1 s, two feet; only node 1 loads foot 0: 2 mg up, 0.3 mg sideways.
+    weight, mu = 50.0, 0.2
+    grf = np.zeros((4, 2, 3))
+    grf[1, 0] = [0.3 * weight * 0.6, 0.3 * weight * 0.8, 2 * weight]
+    b = friction_budget(np.linspace(0.0, 0.4, 5), grf, mu, weight)
+    assert b.duration == pytest.approx(0.4)
+    assert b.horizontal_impulse == pytest.approx(0.03 * weight)
+    assert b.vertical_impulse == pytest.approx(0.2 * weight)
+    assert b.utilization == pytest.approx(0.03 / (mu * 0.2))  # 0.75 of the cone's impulse
+    assert b.min_duration == pytest.approx(0.03 / mu)  # 0.15 s at a full cone all along
+    assert b.mu_for(b.min_duration) == pytest.approx(mu)
+    assert b.mu_for(0.1) == pytest.approx(0.3)

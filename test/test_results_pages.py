@@ -100,3 +100,33 @@ def test_side_by_side_slip_share_by_load_is_the_committed_seeds_mean():
                if line.startswith("| biped_turn_right45_2ms | "))
     cell = row.strip("|").split("|")[-1].strip().strip("*")
     assert float(cell.split()[0]) == pytest.approx(sum(shares) / len(shares), abs=0.006)
+
+
+def test_turn_durations_respect_the_friction_limit():
+    """Every committed turn lasts at least its friction-limited minimum, with the vertical
+    impulse m g T that the limit assumes; seeds of one experiment share that minimum (it is
+    the task's: apex and angle). The page's friction table prints it."""
+    from traj_gen.analysis.kinematics import body_weight
+    from traj_gen.analysis.turning import friction_budget
+
+    text = (RESULTS / "chapter5-6.md").read_text()
+    table = text.split("## Turn durations against friction\n", 1)[1].split("\n## ", 1)[0]
+    for folder in sorted((RESULTS / "chapter5-6_runs").glob("biped_turn_*")):
+        index = json.loads((folder / "results.json").read_text())
+        solved = [Trajectory.load(folder / r["file"]) for r in index["seeds"] if r["success"]]
+        if not solved:
+            continue
+        weight = body_weight(load_robot(solved[0].robot))
+        minima = []
+        for traj in solved:
+            b = friction_budget(traj.node_times, traj.grf, traj.request["mu"], weight)
+            assert b.vertical_impulse == pytest.approx(weight * b.duration, rel=1e-3)
+            assert b.utilization <= 1 + 1e-4, folder.name
+            assert b.duration >= b.min_duration * (1 - 1e-4), folder.name
+            minima.append(b.min_duration)
+        assert max(minima) == pytest.approx(min(minima), rel=2e-3), folder.name
+        row = next(line for line in table.splitlines()
+                   if line.startswith(f"| {folder.name} | "))
+        cell = row.strip("|").split("|")[4].strip()
+        assert float(cell.split()[0]) == pytest.approx(1e3 * sum(minima) / len(minima),
+                                                       abs=0.006)

@@ -285,6 +285,40 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
     return [*lines, ""]
 
 
+def friction_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
+                   refs: dict[str, Any]) -> list[str]:
+    """The turns' durations against the shortest one friction allows (analysis.turning,
+    the friction budget), and the mu the thesis's duration would need for the same
+    momentum change."""
+    turns = [(i, s) for i, s in loaded if any("friction_budget" in x for x in s.values())]
+    if not turns:
+        return []
+    lines = ["## Turn durations against friction", "",
+             "A turn from apex to rotated apex changes the horizontal momentum of the centre of "
+             "mass by a fixed amount, and Coulomb friction supplies at most mu m g per second "
+             "of it (the vertical impulse is m g T, start and end being the same apex). So no "
+             "trajectory of the task is shorter than T_min = |J_xy| / (mu m g), J_xy the "
+             "horizontal ground impulse (docs/analysis.md, \"The friction budget\"). The last "
+             "column is the mu that the thesis's mean duration needs for the same momentum "
+             "change. Times in ms.", "",
+             "| experiment | mu | seeds | duration | friction-limited minimum T_min | "
+             "friction used [% of mu J_z] | thesis duration | mu the thesis's duration needs |",
+             "|---|---|---|---|---|---|---|---|"]
+    for index, sums in turns:
+        _, ref = _thesis_ref(index, refs)
+        budgets = [s["friction_budget"] for s in sums.values() if "friction_budget" in s]
+        thesis = ref.get("duration_mean_ms")
+        needs = [b["horizontal_impulse"] / (b["weight"] * 1e-3 * thesis) for b in budgets] \
+            if thesis else []
+        lines.append(
+            f"| {index['experiment']} | {index['request']['mu']:g} | {len(budgets)} | "
+            f"{_side_cell([1e3 * b['duration'] for b in budgets], None)} | "
+            f"{_side_cell([1e3 * b['min_duration'] for b in budgets], None)} | "
+            f"{_side_cell([100 * b['utilization'] for b in budgets], None)} | "
+            f"{_fmt(thesis)} | {_side_cell(needs, None) if needs else '-'} |")
+    return [*lines, ""]
+
+
 def _swing_height(req: dict[str, Any]) -> float:
     from traj_gen.tasks.steady_state import SteadyStateParams
 
@@ -423,6 +457,7 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
         sums = summaries(folder, index, robot)
         loaded.append((index, sums))
         sections += experiment_section(folder, index, sums, out_md, robot, plots, refs)
-    lines += side_by_side(loaded, refs) + figure_5_4(loaded, refs) + sections
+    lines += side_by_side(loaded, refs) + friction_table(loaded, refs) \
+        + figure_5_4(loaded, refs) + sections
     out_md.write_text("\n".join(lines).rstrip() + "\n")
     return out_md

@@ -102,6 +102,9 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
     if "turn" in chosen:
         out["turn_system"] = turning.trajectory_turn(traj, which="system").as_dict()
         out["turn_path"] = turning.trajectory_turn(traj, which="path").as_dict()
+        if mu is not None:
+            out["friction_budget"] = turning.friction_budget(
+                traj.node_times, traj.grf, mu, body_weight(robot)).as_dict()
     if "periodicity" in chosen:
         p = gait.periodicity(traj.q, traj.dq, traj.coordinates)
         out["periodicity"] = {"q_gap": p.q_gap, "dq_gap": p.dq_gap, "worst_q": p.worst_q,

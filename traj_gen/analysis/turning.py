@@ -13,6 +13,15 @@ A = |hf - h0|, let u(t) = s (h(t) - h0) be the progress in the turn direction. T
 * **initial undershoot** = max(0, -min u(t) over t <= t_reach), t_reach the first time u
   reaches A: how far the heading first goes the opposite way before completing the turn
   (Figure 6.6, the 36-40 deg of the left turns).
+
+**The friction budget** (``friction_budget``): a turn changes the horizontal momentum of the
+centre of mass by the ground's horizontal impulse J_xy = sum over nodes and feet of
+h lambda_t, and Coulomb friction bounds it, |J_xy| <= mu J_z. A turn of (6.1)-(6.2) starts
+and ends at the same apex vertical velocity, so J_z = m g T, and every trajectory making the
+same momentum change lasts at least T_min = |J_xy| / (mu m g). Under the "rotated" final
+velocity the change is fixed by the apex and the angle, 2 m |v_com| sin(A / 2), so T_min is
+a property of the task, not of the optimum. ``mu_for(T)`` is the friction coefficient a
+duration T needs for the same change.
 """
 
 from __future__ import annotations
@@ -98,6 +107,42 @@ def turn_metrics(t: np.ndarray, heading: np.ndarray, *, initial: float | None = 
         undershoot=undershoot, undershoot_time=float(t[low]) if undershoot > 0 else float("nan"),
         reach_time=float(t[reach]),
     )
+
+
+@dataclass(frozen=True)
+class FrictionBudget:
+    """A trajectory's horizontal ground impulse against what friction allows (SI)."""
+
+    mu: float
+    duration: float  # T, s
+    horizontal_impulse: float  # |J_xy|, N s
+    vertical_impulse: float  # J_z, N s
+    weight: float  # m g, N
+    # |J_xy| / (mu J_z): the share of the friction cone's impulse the trajectory used
+    utilization: float
+    # |J_xy| / (mu m g): the shortest duration that friction allows for this momentum change
+    min_duration: float
+
+    def mu_for(self, duration: float) -> float:
+        """The mu a trajectory of ``duration`` s needs for the same momentum change."""
+        return self.horizontal_impulse / (self.weight * duration)
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: float(v) for k, v in self.__dict__.items()}
+
+
+def friction_budget(node_times: np.ndarray, grf: np.ndarray, mu: float,
+                    weight: float) -> FrictionBudget:
+    """The friction budget (module docstring) of node-wise constant ground forces ``grf``
+    (N nodes x feet x 3, N) over the node boundaries ``node_times`` (N + 1, s)."""
+    h = np.diff(np.asarray(node_times, dtype=float))
+    impulse = np.einsum("n,nfa->a", h, np.asarray(grf, dtype=float))
+    horizontal, vertical = float(np.hypot(impulse[0], impulse[1])), float(impulse[2])
+    return FrictionBudget(
+        mu=float(mu), duration=float(h.sum()), horizontal_impulse=horizontal,
+        vertical_impulse=vertical, weight=float(weight),
+        utilization=horizontal / (mu * vertical) if vertical > 0 else float("nan"),
+        min_duration=horizontal / (mu * weight))
 
 
 # ----- thin wrappers over a Trajectory -----
