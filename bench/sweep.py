@@ -82,6 +82,8 @@ def main() -> int:
                          "bench/settings/<name>.yaml, e.g. legacy")
     ap.add_argument("--coarse", default=None,
                     help="seeding.coarse over config/solver.yaml's (YAML: {divisor: 4})")
+    ap.add_argument("--seeding", default=None,
+                    help="seeding strategy over the settings' (uniform, consistent, gait)")
     ap.add_argument("--final-eps", type=float, default=1e-4)
     ap.add_argument("--stage-limit", type=float, default=None, help="s per stage")
     ap.add_argument("--tag", default="")
@@ -111,15 +113,17 @@ def main() -> int:
     settings = replace(base, ladder=replace(ladder, stage_time_limit=a.stage_limit))
     if a.coarse is not None:
         settings = replace(settings, coarse=CoarseStart.from_dict(yaml.safe_load(a.coarse)))
+    if a.seeding is not None:
+        settings = replace(settings, seeding=a.seeding)
     backend = _Tracing(get_backend("casadi"))
     t0 = time.perf_counter()
-    ok, msg, stages, timings, coarse = False, "", [], {}, None
+    ok, msg, stages, timings, coarse, seeding = False, "", [], {}, None, None
     try:
         traj = plan(req, progress=lambda s: print(_line(s), flush=True), settings=settings,
                     backend=backend,
                     heartbeat=heartbeat_printer(a.tag or "sweep", lambda m: print(m, flush=True)))
         ok, stages, timings = True, traj.stages, traj.request.get("timings", {})
-        coarse = traj.request.get("coarse_start")
+        coarse, seeding = traj.request.get("coarse_start"), traj.request.get("seeding")
         msg = f"verified={traj.verification['passed']}"
         if a.save:
             traj.save(a.save)
@@ -145,6 +149,7 @@ def main() -> int:
             "tag": a.tag, "args": vars(a), "ok": ok, "ladder_s": ladder_s, "total_s": total_s,
             "iterations": iterations, "wall_s": time.perf_counter() - t0, "message": msg,
             "loadavg": os.getloadavg(), "timings": timings, "coarse_start": coarse,
+            "seeding": seeding,
             "stages": [asdict(s) for s in stages], "traces": backend.traces}, default=str)
             + "\n")
     return 0 if ok else 1

@@ -56,7 +56,7 @@ def main() -> int:
     from traj_gen.optimize.costs import WEIGHTS
     from traj_gen.optimize.iteration_profile import summarize
     from traj_gen.optimize.ladder import run_ladder, schedule, with_final_eps
-    from traj_gen.optimize.planner import PlannerSettings, build_problem
+    from traj_gen.optimize.planner import PlannerSettings, build_problem, gait_seed_for
     from traj_gen.optimize.seeding import seed_problem
     from traj_gen.request import PlanRequest
     from traj_gen.trajectory import StageStats
@@ -78,7 +78,8 @@ def main() -> int:
         state = pickle.loads(state_path.read_bytes())
         print(f"prefix from {state_path}", flush=True)
     else:
-        seed_problem(problem, a.seed, settings.seeding, settings.rate_range)
+        seed_problem(problem, a.seed, settings.seeding, settings.rate_range,
+                     gait_seed_for(_task, _params, settings))
         result = run_ladder(problem, backend, cfg, seed=a.seed,
                             progress=lambda s: print(_line(s), flush=True))
         if not result.success:

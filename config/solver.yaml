@@ -71,17 +71,27 @@ tasks:
     seeding:                 # same; N=50, 4 cases x 2 seeds: median 44.0 -> 36.2 s, sum -24 %,
       coarse: {divisor: 4, until_eps: 10.0, fine_ladder: continue}  # 16/16 verified
   turn:
+    seeding:
+      strategy: gait         # the apex's own gait, repeated and turned (optimize/seeding.py).
+                             # Biped 45 deg N=100, stage 0, seeds 0/1: 63/111 iterations (13/21
+                             # s) against the random line's 847/1042 (195/256 s); the whole
+                             # ladder of seed 0: J 79.5 against 125.6. thirteenth session
     ladder:
       stage_options:         # the turn's stage 0 degenerates under adaptive: biped N=24 from
-        initialize: {mu_strategy: monotone}  # the apex, seed 0: 534 iterations in 240 s vs
-      fallback_options:      # monotone's 596 in 104 s; seed 1: > 180 s vs 340 in 57 s. The
-        initialize: {mu_strategy: adaptive}  # steady state (146/49 vs 436/203 iterations) and
-                             # deceleration (200 vs 390) keep adaptive; acceleration is even
-                             # (408 vs 432). bench/findings.md, fifth session. N = 100
-                             # (sixth session): adaptive wasted 186/258 s before its monotone
-                             # retry solved (767/1482 it); monotone-first not run to its end
+        initialize:          # the apex, seed 0: 534 iterations in 240 s vs monotone's 596 in
+          mu_strategy: monotone  # 104 s; seed 1: > 180 s vs 340 in 57 s (fifth session). The
+          hessian_approximation: limited-memory  # L-BFGS: one factorization per iteration,
+                             # no inertia correction. N=100 stage 0, gait seed, seed 0: 63
+                             # iterations against the exact Hessian's 396; line seeds 0/1:
+                             # 635/779 against 847/1042. bench/findings.md, thirteenth session
+      fallback_options:      # The steady state (146/49 vs 436/203 iterations) and deceleration
+        initialize: {mu_strategy: adaptive, hessian_approximation: exact}  # (200 vs 390) keep
+                             # adaptive; acceleration is even (408 vs 432). bench/findings.md,
+                             # fifth session. N = 100 (sixth session): adaptive wasted 186/258 s
+                             # before its monotone retry solved (767/1482 it)
 seeding:
-  strategy: consistent       # uniform (thesis literal) | consistent (straight line, formulation.md)
+  strategy: consistent       # uniform (thesis literal) | consistent (straight line) | gait (the
+                             # apex's gait; the turn, above): docs/formulation.md, "Seeding"
   rate_range: 1.0            # |dq| range of the uniform strategy (SI per s)
   coarse: {divisor: 0}       # the coarse start (optimize/coarse_start.py): off unless a task
                              # below measured it to pay

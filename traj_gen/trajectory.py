@@ -73,6 +73,8 @@ class Trajectory:
     problem_size: dict[str, int] = field(default_factory=dict)
     verification: dict[str, Any] = field(default_factory=dict)
     extras: dict[str, np.ndarray] = field(default_factory=dict)  # e.g. slack variables per node
+    # The file this trajectory was last loaded from or saved to ("": none); not stored in it.
+    source_path: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         n_nodes = self.tau.shape[0]
@@ -144,6 +146,7 @@ class Trajectory:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, meta=np.array(json.dumps(meta, default=_json_default)), **arrays)
         tmp.replace(path)
+        self.source_path = str(path)
         return path
 
     @classmethod
@@ -163,6 +166,7 @@ class Trajectory:
             problem_size=meta["problem_size"],
             verification=meta["verification"],
             extras=extras,
+            source_path=str(path),
             **arrays,
         )
 

@@ -24,7 +24,7 @@ from traj_gen.optimize.ladder import (
     with_final_eps,
 )
 from traj_gen.optimize.problem import Problem, ProblemSpec
-from traj_gen.optimize.seeding import seed_problem
+from traj_gen.optimize.seeding import GaitSeed, seed_problem
 from traj_gen.optimize.settings import solver_settings
 from traj_gen.optimize.verify import VerifyTolerances, failure_summary, verify_trajectory
 from traj_gen.request import PlanRequest
@@ -87,6 +87,14 @@ def load_robot_model(name: str) -> Any:
     return load_robot(name)
 
 
+def gait_seed_for(task: Any, params: Any, settings: PlannerSettings) -> GaitSeed | None:
+    """The gait strategy's input where the settings ask for it and the task has one (the
+    turn: ``Turn.gait_seed``); None otherwise (seed_problem then records why)."""
+    if settings.seeding != "gait" or not hasattr(task, "gait_seed"):
+        return None
+    return task.gait_seed(params)
+
+
 def build_problem(request: PlanRequest, robot: Any | None = None) -> tuple[Problem, Any, Any]:
     """(problem with the task applied, task, task params) for a validated request."""
     task = get_task(request.task)
@@ -139,14 +147,15 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     coarse = _CoarseMesh.build(request, settings, problem.robot)
     lap("coarse_build_s")
 
+    gait = gait_seed_for(task, params, settings)
     attempts: list[SeedAttempt] = []
     for seed in request.seeds[: request.max_seed_attempts]:
         if stop():
             raise Cancelled("stopped before seeding")
-        seed_problem(problem, seed, settings.seeding, settings.rate_range)
+        seeding = seed_problem(problem, seed, settings.seeding, settings.rate_range, gait)
         coarse_record = None
         if coarse is not None:
-            coarse_record = coarse.start(problem, seed, cfg, should_stop=should_stop,
+            coarse_record = coarse.start(problem, seed, cfg, gait, should_stop=should_stop,
                                          deadline=deadline, heartbeat=heartbeat)
             lap("coarse_ladder_s")
         history: list[dict[str, Any]] = []
@@ -173,7 +182,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
             continue
         req = {**request.to_dict(), "seed_used": seed, "horizon": problem.spec.horizon,
                "hip_limit": problem.robot.hip_limit,
-               "seeding": settings.seeding, "coarse_start": coarse_record,
+               "seeding": seeding, "coarse_start": coarse_record,
                "task_params": params.__dict__,
                "coordinate_bounds": {c: list(b) for c, b in
                                      problem.coordinate_bounds.items()},
@@ -219,14 +228,15 @@ class _CoarseMesh:
         backend.prepare(problem.m)
         return cls(problem, backend, settings)
 
-    def start(self, fine: Problem, seed: int, cfg: LadderConfig, *,
-              should_stop: Callable[[], bool] | None, deadline: float | None,
+    def start(self, fine: Problem, seed: int, cfg: LadderConfig,
+              gait: GaitSeed | None = None, *, should_stop: Callable[[], bool] | None,
+              deadline: float | None,
               heartbeat: Callable[[Heartbeat], None] | None) -> dict[str, Any]:
         """Seed and solve the coarse ladder, and interpolate its point into ``fine`` if it
         succeeded (else ``fine`` keeps its own seeding). Returns what happened, for the
         trajectory's request record."""
         s = self.settings
-        seed_problem(self.problem, seed, s.seeding, s.rate_range)
+        seed_problem(self.problem, seed, s.seeding, s.rate_range, gait)
         mesh = f"coarse N={self.problem.N}"
         beat = None if heartbeat is None else (
             lambda h: heartbeat(replace(h, mesh=mesh)))

@@ -13,10 +13,23 @@ Strategies (``strategy`` argument, default from config/solver.yaml):
 In both, steps start at h = hM, times follow from them, foot heights and the friction
 model's slacks are set from the seeded states (numpy, outside the NLP), GRFs and torques
 are 0.01 (in BW and stall torques).
+
+``gait``     (the turn) the steady-state gait the apex comes from (``GaitSeed``), repeated
+             over the horizon in whole periods (steps K P / N, K = round(T / P)), so the seed
+             starts and ends at the apex, with its forces and torques; its heading turns by
+             the task's heading change over a window [a, b] of the span drawn from the seed
+             (a in [0, 0.3], b in [0.7, 1] of it), the base velocity, path and horizontal
+             forces turning with it. It is nearly dynamically feasible where the random line
+             is not: the biped's 45 deg turn, N = 100, stage 0 took 63 and 111 iterations
+             (seeds 0 and 1) against the line's 847 and 1042 (bench/findings.md, thirteenth
+             session). Without a gait (an apex given as bare numbers) it falls back to
+             ``consistent``, and the trajectory's request says so (``seeding``).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,8 +39,21 @@ from traj_gen.optimize.collocation import RADAU_C
 if TYPE_CHECKING:
     from traj_gen.optimize.problem import Problem
 
-STRATEGIES = ("uniform", "consistent")
+STRATEGIES = ("uniform", "consistent", "gait")
 SMALL = 0.01
+# The heading window of the gait seed: it starts in [0, 0.3] and ends in [0.7, 1] of the span.
+BLEND_START = (0.0, 0.3)
+BLEND_END = (0.7, 1.0)
+
+
+@dataclass(frozen=True)
+class GaitSeed:
+    """What the ``gait`` strategy repeats: a steady-state Trajectory starting at the task's
+    apex, and the heading change (rad) the task asks of psi."""
+
+    gait: Any  # Trajectory
+    heading_change: float = 0.0
+    source: str = ""  # where the gait was read from, for the trajectory's request record
 
 
 def set_within_bounds(var: Any, value: float) -> None:
@@ -50,13 +76,28 @@ def _ranges(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
 
 
 def seed_problem(problem: Problem, seed: int, strategy: str = "consistent",
-                 rate_range: float = 1.0) -> None:
-    """Write an initial guess into the Pyomo variables. ``rate_range``: |dq| range of the
-    uniform strategy (SI units per second)."""
+                 rate_range: float = 1.0, gait: GaitSeed | None = None) -> dict[str, Any]:
+    """Write an initial guess into the Pyomo variables; returns what was seeded, for the
+    trajectory's request record. ``rate_range``: |dq| range of the uniform strategy (SI
+    units per second); ``gait``: the gait strategy's input (module docstring)."""
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown seeding strategy {strategy!r}; allowed {STRATEGIES}")
-    m = problem.m
     rng = np.random.default_rng(seed)
+    if strategy == "gait":
+        if gait is not None:
+            return {"strategy": "gait", **seed_from_gait(problem, gait, rng)}
+        strategy = "consistent"
+        record = {"strategy": strategy, "asked": "gait",
+                  "why": "no gait trajectory came with the apex (extras.apex.gait)"}
+    else:
+        record = {"strategy": strategy}
+    _seed_random(problem, rng, strategy, rate_range)
+    return record
+
+
+def _seed_random(problem: Problem, rng: np.random.Generator, strategy: str,
+                 rate_range: float) -> None:
+    m = problem.m
     N, nq = problem.N, problem.nq
     lo, hi = _ranges(problem)
     T = problem.spec.horizon
@@ -123,3 +164,67 @@ def write_foot_heights(problem: Problem, q: np.ndarray, dq: np.ndarray) -> np.nd
                 set_within_bounds(m.rho[n, j + 1, f], float(pos[3 * f + 2]))
                 v_sum[n, f] += vel[3 * f: 3 * f + 2]
     return v_sum
+
+
+def seed_from_gait(problem: Problem, seed: GaitSeed, rng: np.random.Generator,
+                   ) -> dict[str, Any]:
+    """The ``gait`` strategy (module docstring); returns its choices."""
+    gait = seed.gait
+    N = problem.N
+    coords = list(problem.robot.coordinates)
+    if list(gait.coordinates) != coords:
+        raise ValueError(f"gait seed: the gait's coordinates {list(gait.coordinates)} are not "
+                         f"the problem's {coords}")
+    ix, iy, ipsi = coords.index("x"), coords.index("y"), coords.index("psi")
+    period = float(gait.node_times[-1] - gait.node_times[0])
+    periods = max(1, round(problem.spec.horizon / period))
+    span = periods * period
+    h = span / N
+    t0 = h * np.arange(N)
+    tc = t0[:, None] + h * RADAU_C[None, :]
+    times = np.concatenate([[0.0], tc.reshape(-1)])  # node 0's start, then every point
+    a = float(rng.uniform(*BLEND_START)) * span
+    b = float(rng.uniform(*BLEND_END)) * span
+    turn = float(seed.heading_change)
+
+    def heading(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        share = np.clip((t - a) / (b - a), 0.0, 1.0)
+        return turn * share, np.where((t > a) & (t < b), turn / (b - a), 0.0)
+
+    phase = np.mod(times, period)
+    gait_t = gait.t - gait.t[0]
+    q, dq, ddq = (np.stack([np.interp(phase, gait_t, arr[:, i]) for i in range(len(coords))],
+                           axis=-1) for arr in (gait.q, gait.dq, gait.ddq))
+    psi_off, psi_rate = heading(times)
+    c, s = np.cos(psi_off), np.sin(psi_off)
+    for arr in (dq, ddq):  # the horizontal rates turn with the heading
+        x, y = arr[:, ix].copy(), arr[:, iy].copy()
+        arr[:, ix], arr[:, iy] = c * x - s * y, s * x + c * y
+    for i in (ix, iy):  # the base's path: the turned velocity integrated (trapezoids)
+        steps = 0.5 * (dq[1:, i] + dq[:-1, i]) * np.diff(times)
+        q[:, i] = gait.q[0, i] + np.concatenate([[0.0], np.cumsum(steps)])
+    q[:, ipsi] += psi_off
+    dq[:, ipsi] += psi_rate
+    qc, dqc, ddqc = (arr[1:].reshape(N, 3, -1) for arr in (q, dq, ddq))
+    q0 = np.vstack([q[0], qc[:-1, 2]])
+    dq0 = np.vstack([dq[0], dqc[:-1, 2]])
+    write_states(problem, np.full(N, h), t0, tc, qc, dqc, ddqc, q0, dq0)
+
+    # The gait node under each seed node's middle gives its forces and torques, turned.
+    m = problem.m
+    mid = t0 + 0.5 * h
+    mid_off, _ = heading(mid)
+    rel = gait.node_times - gait.node_times[0]
+    nodes = np.clip(np.searchsorted(rel, np.mod(mid, period), side="right") - 1,
+                    0, len(rel) - 2)
+    for n in range(N):
+        cn, sn = math.cos(mid_off[n]), math.sin(mid_off[n])
+        for f in range(problem.n_feet):
+            fx, fy, fz = (float(v) for v in gait.grf[nodes[n], f])
+            for axis, value in enumerate((cn * fx - sn * fy, sn * fx + cn * fy, fz)):
+                set_within_bounds(m.grf[n, f, axis], value / problem.bw)
+        for k in range(problem.n_joints):
+            set_within_bounds(m.taus[n, k], float(gait.tau[nodes[n], k]) / problem.tau_max)
+    problem.friction.seed(problem, write_foot_heights(problem, qc, dqc))
+    return {"gait": seed.source, "periods": periods, "step_s": h,
+            "heading_window_s": [a, b]}

@@ -7,9 +7,12 @@ and the turn starts from and (rotated) ends in (6.1)-(6.2).
 
 Where the apex comes from (in this order), read from the request's ``extras``:
     ``apex``       {"q": [...], "dq": [...]} in the robot's coordinate order (SI), optionally
-                   with "source" (provenance text). Self-contained, so the request (and the
+                   with "source" (provenance text) and "gait" (the file of the steady-state
+                   trajectory it was taken from: the turn's gait seed, optimize/seeding.py;
+                   not part of the problem). Self-contained, so the request (and the
                    library id hashed from it) carries the state it was planned from.
-    ``apex_from``  a trajectory file: .npz (Trajectory.save) or .mcap (traj_gen.io).
+    ``apex_from``  a trajectory file: .npz (Trajectory.save) or .mcap (traj_gen.io); it is
+                   the gait too.
 The runner (traj_gen/runner.py) resolves a task's prerequisites (a steady-state request) to a
 Trajectory and writes its apex into ``extras["apex"]`` before planning.
 """
@@ -38,6 +41,7 @@ class ApexState:
     q: tuple[float, ...]
     dq: tuple[float, ...]
     source: str = ""
+    gait: str = ""  # the steady-state trajectory file the apex is the start of ("": unknown)
 
     def value(self, name: str) -> float:
         return self.q[self.coordinates.index(name)]
@@ -51,7 +55,10 @@ class ApexState:
         return math.hypot(self.rate("x"), self.rate("y"))
 
     def as_extras(self) -> dict[str, Any]:
-        return {"q": list(self.q), "dq": list(self.dq), "source": self.source}
+        extras = {"q": list(self.q), "dq": list(self.dq), "source": self.source}
+        if self.gait:
+            extras["gait"] = self.gait
+        return extras
 
 
 def apex_state(traj: Any, source: str = "") -> ApexState:
@@ -61,7 +68,8 @@ def apex_state(traj: Any, source: str = "") -> ApexState:
         raise InvalidRequest("extras.apex_from", f"the apex comes from a steady-state "
                              f"trajectory, got task {task!r}")
     return ApexState(tuple(traj.coordinates), tuple(float(v) for v in traj.q[0]),
-                     tuple(float(v) for v in traj.dq[0]), source)
+                     tuple(float(v) for v in traj.dq[0]), source,
+                     str(getattr(traj, "source_path", "") or ""))
 
 
 def load_trajectory(path: str | Path) -> Any:
@@ -76,7 +84,9 @@ def load_trajectory(path: str | Path) -> Any:
     if path.suffix == ".mcap":
         from traj_gen.io.mcap_io import read_trajectory
 
-        return read_trajectory(path)
+        traj = read_trajectory(path)
+        traj.source_path = str(path)
+        return traj
     raise InvalidRequest("extras.apex_from", f"allowed: a .npz or .mcap file, got {path.name}")
 
 
@@ -87,7 +97,10 @@ def apex_from_extras(extras: Mapping[str, Any], task: str) -> ApexState:
         if not isinstance(raw, Mapping) or "q" not in raw or "dq" not in raw:
             raise InvalidRequest("extras.apex", "a mapping {q: [10 floats], dq: [10 floats]}")
         q, dq = _vector("extras.apex.q", raw["q"]), _vector("extras.apex.dq", raw["dq"])
-        return ApexState(BIPED_COORDINATES, q, dq, str(raw.get("source", "")))
+        gait = raw.get("gait", "")
+        if not isinstance(gait, str):
+            raise InvalidRequest("extras.apex.gait", f"a trajectory file path, got {gait!r}")
+        return ApexState(BIPED_COORDINATES, q, dq, str(raw.get("source", "")), gait)
     if extras.get("apex_from"):
         path = str(extras["apex_from"])
         return apex_state(load_trajectory(path), source=path)
@@ -215,6 +228,8 @@ class ApexTaskParams:
     # Provenance text, not part of the problem: the same apex read from another copy of its
     # file poses the same problem (runner.request_key leaves "never" fields out).
     apex_source: str = field(default="", metadata={"key": "never"})
+    # The gait file the apex came from (the turn's gait seed): provenance too.
+    apex_gait: str = field(default="", metadata={"key": "never"})
     speed: float = 2.0  # m/s, the speed of the gait whose apex the task starts or ends at
     horizon: float = 1.0  # s, T of (3.32)
 
@@ -224,8 +239,8 @@ class ApexTaskParams:
         """Validated params from the apex, the request's speed, extras' horizon and the
         task's ``own`` fields."""
         return cls(apex_q=apex.q, apex_dq=apex.dq, apex_source=apex.source,
-                   speed=speed_of(request, 2.0), horizon=extras.get("horizon", 1.0),
-                   **own).validate()
+                   apex_gait=apex.gait, speed=speed_of(request, 2.0),
+                   horizon=extras.get("horizon", 1.0), **own).validate()
 
     def validate(self) -> Self:
         check_range("target_speed", self.speed, 0.0, 10.0, "m/s")
@@ -234,7 +249,8 @@ class ApexTaskParams:
 
     @property
     def apex(self) -> ApexState:
-        return ApexState(BIPED_COORDINATES, self.apex_q, self.apex_dq, self.apex_source)
+        return ApexState(BIPED_COORDINATES, self.apex_q, self.apex_dq, self.apex_source,
+                         self.apex_gait)
 
 
 class ApexTask:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -40,6 +41,7 @@ from traj_gen.tasks.apex import (
     check_range,
     constrain_end,
     fix_start_state,
+    load_trajectory,
     state_gap,
     task_extras,
 )
@@ -92,6 +94,16 @@ class Turn(ApexTask):
         return TurnParams.from_apex(apex, request, extras,
                                     turn_deg=float(getattr(request, "turn_angle", 45.0)),
                                     final_velocity=extras.get("final_velocity", "rotated"))
+
+    def gait_seed(self, params: TurnParams) -> Any:
+        """The gait seed's input (optimize/seeding.py, strategy ``gait``): the gait the apex
+        came from and the turn's heading change; None when the apex came without its gait
+        file or the file is gone (the seeding then says why)."""
+        from traj_gen.optimize.seeding import GaitSeed
+
+        if not params.apex_gait or not Path(params.apex_gait).expanduser().is_file():
+            return None
+        return GaitSeed(load_trajectory(params.apex_gait), params.delta, params.apex_gait)
 
     def apply(self, problem: Any, params: TurnParams) -> None:
         apex = params.apex

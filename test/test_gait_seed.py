@@ -1,0 +1,123 @@
+"""The turn's gait seed (optimize/seeding.py, strategy ``gait``): the committed 2 m/s gait
+repeated over a turn problem at N = 12, its heading turned. No solve: the seed's boundary
+states, its dynamics residual against the random line's, the fallback without a gait, and
+that the gait file is provenance, not problem (the request key).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from traj_gen.errors import InvalidRequest
+from traj_gen.optimize.planner import build_problem
+from traj_gen.optimize.seeding import seed_problem
+from traj_gen.request import PlanRequest
+from traj_gen.runner import request_key
+from traj_gen.tasks.apex import apex_state
+from traj_gen.tasks.turn import Turn
+from traj_gen.trajectory import Trajectory
+
+GAIT = (Path(__file__).resolve().parents[1] / "docs" / "results" / "chapter5-6_runs"
+        / "biped_steady_2ms" / "seed_0.npz")
+N = 12
+
+
+def turn_request(**extras) -> PlanRequest:
+    return PlanRequest(robot="biped", task="turn", turn_angle=45.0, nodes=N, backend="casadi",
+                       extras={"horizon": 1.0, "final_velocity": "rotated", **extras})
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return Trajectory.load(GAIT)
+
+
+def _values(problem):
+    m, nq = problem.m, problem.nq
+    q = np.array([[[m.q[n, j, i].value for i in range(nq)] for j in (1, 2, 3)]
+                  for n in range(N)])
+    dq = np.array([[[m.dq[n, j, i].value for i in range(nq)] for j in (1, 2, 3)]
+                   for n in range(N)])
+    ddq = np.array([[[m.ddq[n, j, i].value for i in range(nq)] for j in (1, 2, 3)]
+                    for n in range(N)])
+    tau = np.array([[m.taus[n, k].value for k in range(problem.n_joints)] for n in range(N)])
+    grf = np.array([[[m.grf[n, f, a].value for a in range(3)] for f in range(problem.n_feet)]
+                    for n in range(N)])
+    return q, dq, ddq, tau * problem.tau_max, grf * problem.bw
+
+
+def _residual(problem) -> float:
+    """The median |EOM residual| / BW over the seed's collocation points."""
+    q, dq, ddq, tau, grf = _values(problem)
+    fns = problem.robot.functions("numpy")
+    res = [np.max(np.abs(np.asarray(fns.eom(q[n, j], dq[n, j], ddq[n, j], tau[n],
+                                               grf[n].reshape(-1)), dtype=float)))
+           for n in range(N) for j in range(3)]
+    return float(np.median(res)) / problem.bw
+
+
+def test_the_seed_runs_from_the_apex_to_the_turned_apex(biped, gait):
+    problem, task, params = build_problem(turn_request(apex_from=str(GAIT)), biped)
+    assert params.apex_gait == str(GAIT)
+    seed = task.gait_seed(params)
+    assert seed.heading_change == pytest.approx(-math.pi / 4)
+    record = seed_problem(problem, 0, "gait", gait=seed)
+    period = gait.node_times[-1] - gait.node_times[0]
+    assert record["strategy"] == "gait" and record["periods"] == round(1.0 / period)
+    assert record["step_s"] * N == pytest.approx(record["periods"] * period)
+    a, b = record["heading_window_s"]
+    assert 0 <= a <= 0.3 * N * record["step_s"] <= 0.7 * N * record["step_s"] <= b
+
+    m, coords = problem.m, list(problem.robot.coordinates)
+    apex = params.apex
+    end_q = np.array([m.q[N - 1, 3, i].value for i in range(len(coords))])
+    end_dq = np.array([m.dq[N - 1, 3, i].value for i in range(len(coords))])
+    for i, c in enumerate(coords):
+        if c in ("x", "y"):
+            continue
+        want = apex.value(c) + (params.delta if c == "psi" else 0.0)
+        assert end_q[i] == pytest.approx(want, abs=1e-4), c
+    vx, vy = params.final_velocity_xy()
+    assert end_dq[coords.index("x")] == pytest.approx(vx, abs=1e-4)
+    assert end_dq[coords.index("y")] == pytest.approx(vy, abs=1e-4)
+    # it moves forward like the gait, along the turning path
+    assert end_q[coords.index("x")] > 0.5 * apex.speed * N * record["step_s"]
+
+
+def test_the_gait_seed_nearly_satisfies_the_dynamics_where_the_line_does_not(biped, gait):
+    problem, task, params = build_problem(turn_request(apex_from=str(GAIT)), biped)
+    seed_problem(problem, 0, "gait", gait=task.gait_seed(params))
+    from_gait = _residual(problem)
+    seed_problem(problem, 0, "consistent")
+    from_line = _residual(problem)
+    # measured: 0.18 BW against 0.99 (0.10 at N = 24, 0.065 at N = 100)
+    assert from_gait < 0.25 * from_line, (from_gait, from_line)
+
+
+def test_without_a_gait_it_falls_back_to_the_line_and_says_why(biped, gait):
+    apex = apex_state(gait, source="steady-state:test")
+    bare = {k: v for k, v in apex.as_extras().items() if k != "gait"}
+    problem, task, params = build_problem(turn_request(apex=bare), biped)
+    assert params.apex_gait == "" and task.gait_seed(params) is None
+    record = seed_problem(problem, 0, "gait", gait=None)
+    assert record["strategy"] == "consistent" and record["asked"] == "gait"
+    assert "extras.apex.gait" in record["why"]
+    gone = turn_request(apex={**bare, "gait": "/nonexistent/gait.npz"})
+    assert Turn().gait_seed(Turn().params(gone)) is None
+
+
+def test_the_gait_file_is_provenance_not_problem(gait):
+    apex = apex_state(gait, source="steady-state:test")
+    assert apex.gait == str(GAIT)  # Trajectory.load remembers its file
+    extras = apex.as_extras()
+    bare = {k: v for k, v in extras.items() if k != "gait"}
+    assert request_key(turn_request(apex=extras)) == request_key(turn_request(apex=bare))
+    with pytest.raises(InvalidRequest) as exc:
+        replace(turn_request(apex={**bare, "gait": 3}), extras={
+            "apex": {**bare, "gait": 3}}).validate()
+    assert exc.value.field == "extras.apex.gait"
