@@ -62,11 +62,16 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--out", help="write the Trajectory here (.npz)")
     plan.set_defaults(func=_cmd_plan)
     # The replay runner imports rclpy only when it runs, so `plan` works without ROS.
-    from traj_gen.experiments_cli import add_report_subparser, add_run_subparser
+    from traj_gen.experiments_cli import (
+        add_report_subparser,
+        add_run_subparser,
+        add_stitch_subparser,
+    )
     from traj_gen.ros.replay import add_replay_subparser
 
     add_run_subparser(sub)
     add_report_subparser(sub)
+    add_stitch_subparser(sub)
     add_replay_subparser(sub)
     return p
 

@@ -5,6 +5,7 @@
                  [--apex-from FILE] [--library DIR] [--resume] [--grid-config FILE]
                  [--job-script] [--no-progress]
     traj-gen report DIR... [--out docs/results/X.md] [--no-plots]
+    traj-gen stitch DIR... --out DIR [--join-tolerance TOL] [--no-animation]
 
 A PRESET is a file (config/experiments/biped_steady_2ms.yaml) or its name (biped_steady_2ms).
 Every (preset, seed) is a Dask task (traj_gen/grid.py); experiment X lands in DIR/X/. Hooked
@@ -65,6 +66,28 @@ def add_report_subparser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
+def add_stitch_subparser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("stitch", help="stitch the optima of experiment folders into "
+                              "one long horizon (traj_gen/stitched_runs.py)")
+    p.add_argument("dirs", nargs="+", help="experiment folders (with results.json), in order")
+    p.add_argument("--out", required=True, help="folder to write stitched.npz/.json into")
+    p.add_argument("--join-tolerance", type=float, help="max state gap at a join (SI)")
+    p.add_argument("--no-animation", action="store_true", help="skip the GIF")
+    p.set_defaults(func=cmd_stitch)
+    return p
+
+
+def cmd_stitch(args: argparse.Namespace) -> int:
+    from traj_gen.stitched_runs import stitch_runs
+
+    rec = stitch_runs(args.dirs, args.out, animation=not args.no_animation,
+                      join_tolerance=args.join_tolerance)
+    fit = rec["summary"].get("sliding_mass") or {}
+    print(f"stitched {len(rec['segments'])} segments, {rec['duration_s']:.3f} s -> "
+          f"{args.out}; sliding-mass fit R^2 {fit.get('r_squared', float('nan')):.3f}")
+    return EXIT_OK
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -116,6 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     add_run_subparser(sub)
     add_report_subparser(sub)
+    add_stitch_subparser(sub)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))

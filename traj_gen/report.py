@@ -418,6 +418,43 @@ def experiment_section(folder: str | Path, index: dict[str, Any], sums: dict[int
     return lines
 
 
+def stitched_section(folder: str | Path, out_md: Path) -> list[str]:
+    """A stitched long-horizon folder (traj_gen/stitched_runs.py): its segments, joins,
+    the sliding-mass fit of its speed (Chapter 5, Figure 5.8), its figures and animation."""
+    from traj_gen.stitched_runs import INDEX
+
+    folder = Path(folder)
+    rec = json.loads((folder / INDEX).read_text())
+    summary = rec["summary"]
+    lines = [f"## {folder.name}", "",
+             f"Stitched by `traj-gen stitch` (traj_gen/stitched_runs.py) from the optima of "
+             f"{len(rec['segments'])} experiments, {1e3 * rec['duration_s']:.0f} ms in all; "
+             f"largest state gap at a join {max(rec['join_gaps'], default=0.0):.1e} "
+             f"(tolerance {rec['join_tolerance']:g}).", "",
+             "| segment | experiment | seed | duration [ms] | verified |", "|---|---|---|---|---|"]
+    for i, seg in enumerate(rec["segments"]):
+        lines.append(f"| {i} ({seg['task']}) | {Path(seg['folder']).name} | {seg['seed']} | "
+                     f"{1e3 * seg['duration_s']:.1f} | {'yes' if seg['verified'] else '**no**'} |")
+    fit = summary.get("sliding_mass")
+    if fit:
+        lines += ["", "Sliding-mass (bang-coast-bang) fit of the horizontal base speed (5.7), "
+                  "time-weighted least squares (docs/analysis.md): accelerate at "
+                  f"a1 = {fit['a_accel']:.2f} m/s^2 until {fit['t_accel_end']:.2f} s (to "
+                  f"{fit['v_top']:.2f} m/s), coast, brake at a2 = {fit['a_decel']:.2f} m/s^2 "
+                  f"from {fit['t_decel_start']:.2f} s (to {fit['v_end']:.2f} m/s); "
+                  f"R^2 = {fit['r_squared']:.3f}, RMSE {fit['rmse']:.3f} m/s."]
+    turn = summary.get("turn_system")
+    if turn:
+        lines += ["", f"System heading {turn['initial_deg']:.1f} -> {turn['final_deg']:.1f} deg "
+                  f"(overshoot {turn['overshoot_deg']:.1f}, undershoot "
+                  f"{turn['undershoot_deg']:.1f} deg)."]
+    lines += ["", "Figures:", ""]
+    for label, rel in rec["figures"].items():
+        path = (folder / rel).relative_to(out_md.parent)
+        lines.append(f"![{folder.name} {label}]({path.as_posix()})")
+    return [*lines, ""]
+
+
 def _plots(traj_file: Path, out_md: Path, name: str, robot: Any) -> list[str]:
     from traj_gen.analysis.plots import plot_all
     from traj_gen.trajectory import Trajectory
@@ -449,8 +486,13 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
              "speed > 0.05 m/s). Thesis numbers: config/thesis_reference.yaml. The thesis "
              "prints its variance rows in ms without saying whether they are variances or "
              "standard deviations; both are given here.", ""]
+    from traj_gen.stitched_runs import INDEX
+
     loaded, sections = [], []
     for folder in folders:
+        if (Path(folder) / INDEX).is_file():
+            sections += stitched_section(folder, out_md)
+            continue
         index = load_results(folder)
         robot_name = index["request"]["robot"]
         robot = robots.setdefault(robot_name, load_robot(robot_name))

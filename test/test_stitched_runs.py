@@ -1,0 +1,59 @@
+"""``traj-gen stitch``: the optima of committed experiment folders (the 2 m/s gait, the 45 deg
+right turn, the gait again) stitched into one folder, and its report section. No solve.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from traj_gen.errors import InvalidRequest
+from traj_gen.experiments_cli import main
+from traj_gen.report import write_report
+from traj_gen.stitched_runs import optimum_of
+from traj_gen.trajectory import Trajectory
+
+RUNS = Path(__file__).resolve().parents[1] / "docs" / "results" / "chapter5-6_runs"
+FOLDERS = [RUNS / "biped_steady_2ms", RUNS / "biped_turn_right45_2ms", RUNS / "biped_steady_2ms"]
+
+
+def test_stitch_writes_the_optima_end_to_end(tmp_path: Path):
+    out = tmp_path / "long"
+    assert main(["stitch", *map(str, FOLDERS), "--out", str(out), "--no-animation"]) == 0
+    rec = json.loads((out / "stitched.json").read_text())
+    segments = [Trajectory.load(optimum_of(f)[0]) for f in FOLDERS]
+    assert [s["seed"] for s in rec["segments"]] == [optimum_of(f)[1] for f in FOLDERS]
+    assert [s["task"] for s in rec["segments"]] == ["steady-state", "turn", "steady-state"]
+    assert all(s["verified"] for s in rec["segments"])
+    assert len(rec["join_gaps"]) == 2 and max(rec["join_gaps"]) <= rec["join_tolerance"]
+    stitched = Trajectory.load(out / "stitched.npz")
+    assert stitched.n_nodes == sum(s.n_nodes for s in segments)
+    assert stitched.duration == pytest.approx(sum(s.duration for s in segments))
+    assert rec["duration_s"] == pytest.approx(stitched.duration)
+    # The second gait is turned with the turn's end: it runs 45 deg to the right.
+    i = stitched.coordinates.index("psi")
+    assert stitched.q[-1, i] == pytest.approx(
+        segments[1].q[-1, i] + segments[2].q[-1, i] - segments[2].q[0, i], abs=1e-6)
+    fit = rec["summary"]["sliding_mass"]
+    assert fit["t_start"] <= fit["t_accel_end"] <= fit["t_decel_start"] <= fit["t_end"]
+    assert (out / rec["figures"]["speed"]).is_file() and (out / rec["figures"]["heading"]).is_file()
+
+    page = write_report([out], tmp_path / "page.md", plots=False).read_text()
+    assert f"## {out.name}" in page
+    assert f"R^2 = {fit['r_squared']:.3f}" in page
+    assert page.count("| yes |") == 3
+
+
+def test_a_folder_without_a_solved_seed_is_named(tmp_path: Path):
+    failed = tmp_path / "biped_turn_right90_2ms"
+    failed.mkdir()
+    (failed / "results.json").write_text(json.dumps(
+        {"optimum_file": None, "success_count": 0, "seed_count": 1}))
+    with pytest.raises(InvalidRequest) as exc:
+        optimum_of(failed)
+    assert "biped_turn_right90_2ms" in str(exc.value) and "0 of 1" in str(exc.value)
+    assert exc.value.field == "segments"
+    with pytest.raises(InvalidRequest, match="no results.json"):
+        optimum_of(tmp_path)

@@ -1,0 +1,80 @@
+"""The long-horizon trajectory of thesis Figure 6.1 from solved experiment folders: each
+folder's optimum (results.json ``optimum_file``), stitched in order (traj_gen/stitch.py),
+with its summary (analysis.summarize: the sliding-mass fit of Chapter 5, Figure 5.8), its
+figures and an animation, written to one folder:
+
+    traj-gen stitch RUNS/biped_accel_2ms RUNS/biped_steady_2ms RUNS/biped_turn_right45_2ms \\
+        RUNS/biped_steady_2ms RUNS/biped_decel_2ms --out RUNS/biped_long_horizon_2ms
+
+``OUT/stitched.npz`` (the Trajectory), ``OUT/stitched.json`` (segments, join gaps, the
+summary), ``OUT/figures/*.png`` and ``OUT/animation.gif``. No solve: running it again after
+more seeds were solved (``traj-gen run ... --resume``) re-stitches the optima.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from traj_gen.errors import InvalidRequest
+
+INDEX = "stitched.json"
+
+
+def optimum_of(folder: str | Path) -> tuple[Path, int]:
+    """(the optimum's file, its seed) of an experiment folder; InvalidRequest naming the
+    folder when it has no solved seed."""
+    folder = Path(folder)
+    index_path = folder / "results.json"
+    if not index_path.is_file():
+        raise InvalidRequest("segments", f"{folder}: no results.json (run traj-gen run first)")
+    index = json.loads(index_path.read_text())
+    name = index.get("optimum_file")
+    if not name:
+        raise InvalidRequest("segments", f"{folder}: no solved seed to stitch "
+                             f"({index.get('success_count', 0)} of "
+                             f"{index.get('seed_count', 0)} succeeded)")
+    return folder / name, int(index.get("optimum_seed", -1))
+
+
+def stitch_runs(folders: Sequence[str | Path], out: str | Path, *, animation: bool = True,
+                join_tolerance: float | None = None) -> dict[str, Any]:
+    """Stitch the optima of ``folders`` (in order) into ``out`` (module docstring); returns
+    the stitched.json record."""
+    from traj_gen.analysis import summarize
+    from traj_gen.analysis.plots import plot_heading, plot_speed
+    from traj_gen.model import load_robot
+    from traj_gen.stitch import DEFAULT_JOIN_TOLERANCE, stitch
+    from traj_gen.trajectory import Trajectory
+
+    if not folders:
+        raise InvalidRequest("segments", "at least one experiment folder is required")
+    picked = [optimum_of(f) for f in folders]
+    segments = [Trajectory.load(path) for path, _ in picked]
+    traj = stitch(segments, join_tolerance or DEFAULT_JOIN_TOLERANCE)
+    out = Path(out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    traj.save(out / "stitched.npz")
+    robot = load_robot(traj.robot)
+    summary = summarize(traj, robot, sections=("turn", "sliding_mass"))
+    figures = {"speed": plot_speed(traj, out / "figures" / "speed.png"),
+               "heading": plot_heading(traj, out / "figures" / "heading.png")}
+    if animation:
+        from traj_gen.analysis.animation import animate
+
+        figures["animation"] = animate(traj, robot, out / "animation.gif")
+    record = {
+        "segments": [{"folder": str(Path(f)), "file": path.name, "seed": seed,
+                      "task": seg.task, "duration_s": seg.duration,
+                      "verified": bool(seg.verification.get("passed", False))}
+                     for f, (path, seed), seg in zip(folders, picked, segments, strict=True)],
+        "join_gaps": traj.verification["join_gaps"],
+        "join_tolerance": traj.request["join_tolerance"],
+        "duration_s": traj.duration,
+        "summary": summary,
+        "figures": {k: str(Path(v).relative_to(out)) for k, v in figures.items()},
+    }
+    (out / INDEX).write_text(json.dumps(record, indent=1, default=float) + "\n")
+    return record
