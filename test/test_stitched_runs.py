@@ -55,5 +55,5 @@ def test_a_folder_without_a_solved_seed_is_named(tmp_path: Path):
         optimum_of(failed)
     assert "biped_turn_right90_2ms" in str(exc.value) and "0 of 1" in str(exc.value)
     assert exc.value.field == "segments"
-    with pytest.raises(InvalidRequest, match="no results.json"):
+    with pytest.raises(InvalidRequest, match=r"no results\.json"):
         optimum_of(tmp_path)
