@@ -321,3 +321,28 @@ def test_pace_guard_window_sees_a_crawl_the_mean_still_hides(monkeypatch):
     assert k == 5 and "the median of its last 10" in why, (k, why)
     k, why = slow_iteration_that_trips(None)
     assert k == 64 and "its mean" in why, (k, why)
+
+
+def test_a_retry_that_slows_down_is_rescued_with_its_rescue_options(robot):
+    from traj_gen.optimize.backends import get_backend
+
+    # A limit no iteration can meet: every warm J_time solve and its cold retry are stopped
+    # by the pace guard, and the stage is solved a third time with the rescue options.
+    rescue = {"mu_strategy": "monotone", "mu_init": 0.01}
+    settings, request = _one_seed(robot, slow_warm_factor=1e-9, slow_warm_grace=0.0,
+                                  rescue_options={"time": rescue})
+    backend = _Recording(get_backend("casadi"))
+    traj = plan(replace(request, final_eps=10.0), settings=settings, robot=robot,
+                backend=backend)
+    assert traj.success and traj.verification["passed"], traj.verification["failed"]
+    rescued = [s for s in traj.stages if s.solves == 3]
+    assert rescued and all(s.objective_name == "time" for s in rescued)
+    for s in rescued:
+        warm, retry = s.fallback_reason.split("; then ")
+        assert warm.startswith("warm solve slowed to") and retry.startswith("cold retry slowed")
+    third = [o for o in backend.options if o.extra.get("mu_init") == 0.01]
+    assert len(third) == len(rescued)
+    assert all(not o.warm_start_multipliers and o.extra["mu_strategy"] == "monotone"
+               for o in third)
+    with pytest.raises(ValueError, match="rescue_options"):
+        LadderConfig.from_dict({"rescue_options": {"warm": {}}})

@@ -15,7 +15,11 @@ optional "final" entry decides for the last stage); if such a stage fails, it is
 retried once from the same primal point with cold multipliers (the fallback), and with the
 ``fallback_options`` of its objective if it has any. An objective with fallback options is
 retried even when its first solve was cold (stage 0: its options are the measured fast
-ones, its fallback the robust ones; config/solver.yaml says which and why).
+ones, its fallback the robust ones; config/solver.yaml says which and why). An objective with
+``rescue_options`` has a third solve, cold from the same primal point with those options,
+when the retry failed or crawled: its retry is pace-guarded like a warm solve (a cold
+retry can crawl too: MUMPS delaying pivots at lg(mu) 4.6, the 45 deg turn's stages 4 and 5
+from the gait seed, seed 1, 448 and 606 iterations in 522 and 345 s).
 
 Per-stage settings: ``stage_options`` give each kind of stage (its objective, and "final"
 for the last one, "takeover" for the feasibility stage of a coarse start's continuation) its
@@ -121,6 +125,10 @@ class LadderConfig:
     # mean s/iteration after them exceeds slow_start_factor x theirs, judged after
     # slow_start_grace s (None: off).
     fallback_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # Per objective, Ipopt options of a third solve (cold, from the same primal point) when
+    # the retry failed, or slowed past the pace guard (judged like a warm solve): a kind
+    # listed here has its retry guarded.
+    rescue_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     slow_start_factor: float | None = 3.0
     slow_start_grace: float = 30.0  # s
     # Keep every iteration's trace and summarize it per stage (StageStats.profile).
@@ -134,6 +142,7 @@ class LadderConfig:
         if unknown:
             raise ValueError(f"unknown ladder options {unknown}")
         for key, allowed in (("stage_options", STAGE_KINDS), ("fallback_options", OBJECTIVES),
+                             ("rescue_options", OBJECTIVES),
                              ("warm_multipliers", (*OBJECTIVES, "final"))):
             kinds = sorted(set(data.get(key) or {}) - set(allowed))
             if kinds:
@@ -276,16 +285,20 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             and warm.has_multipliers
         snap = _snapshot(problem.m)
         fallback = dict(cfg.fallback_options.get(st.objective) or {})
-        # (warm multipliers?, fallback options?) per solve: a failed first solve is retried
-        # once, cold and with the stage kind's fallback options.
-        attempts = [(use_mult, False)]
+        rescue = dict(cfg.rescue_options.get(st.objective) or {})
+        # (warm multipliers?, options over the stage's) per solve: a failed first solve is
+        # retried once, cold and with the stage kind's fallback options; a failed or paced
+        # out retry, once more with its rescue options, where the kind has them.
+        attempts: list[tuple[bool, dict[str, Any]]] = [(use_mult, {})]
         if use_mult or fallback:
-            attempts.append((False, bool(fallback)))
+            attempts.append((False, fallback))
+            if rescue:
+                attempts.append((False, rescue))
         results: list[Any] = []
-        first_failure = ""  # why the first solve failed; reported if the retry ran
+        failures: list[str] = []  # why each solve before the last failed
         stage_t0 = time.monotonic()
         running.update(stage=st, t0=stage_t0, count=0)  # a retry counts on
-        for attempt, (mult, use_fallback) in enumerate(attempts):
+        for attempt, (mult, over) in enumerate(attempts):
             remaining = None if deadline is None else deadline - time.monotonic()
             stage_left = None if cfg.stage_time_limit is None else (
                 cfg.stage_time_limit - (time.monotonic() - stage_t0))
@@ -303,11 +316,12 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 return LadderResult(stats, False, f"seed {seed}: time limit reached before "
                                     f"stage {st.index} (eps = {st.eps:g})", fallbacks)
             extra = cfg.options_for(st, final, mult)
-            if use_fallback:
-                extra.update(fallback)
-            if mult and stats:
-                pace = _PaceGuard.after(stats[-1], cfg, earlier)
-            elif attempt == 0 and fallback:
+            extra.update(over)
+            retry_guarded = attempt == 1 and len(attempts) == 3  # a rescue follows it
+            if stats and (mult or retry_guarded):
+                pace = _PaceGuard.after(stats[-1], cfg, earlier,
+                                        "warm solve" if mult else "cold retry")
+            elif (attempt == 0 and fallback) or retry_guarded:
                 pace = _PaceGuard.self_paced(cfg)
             else:
                 pace = None
@@ -325,9 +339,10 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 raise Cancelled(f"stopped during stage {st.index} (eps = {st.eps:g})")
             cv = float(max(res.constraint_violation, res.bound_violation))
             ok = stage_ok(res.status, cv, final, cfg, st.objective) and np.isfinite(cv)
-            if attempt == 0 and not ok:
-                first_failure = pace.describe() if pace is not None and pace.tripped \
-                    else f"{'warm' if mult else 'first'} solve ended '{res.status}'"
+            if not ok and attempt < len(attempts) - 1:
+                kind = ("warm" if mult else "first") if attempt == 0 else "cold retry"
+                failures.append(pace.describe() if pace is not None and pace.tripped
+                                else f"{kind} solve ended '{res.status}'")
             s = StageStats(
                 index=st.index, eps=st.eps, objective_name=st.objective, status=res.status,
                 success=ok, iterations=sum(int(r.iterations or 0) for r in results),
@@ -337,7 +352,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 eval_time=_sum_or_none(r.eval_time for r in results),
                 solver_time=_sum_or_none(r.solver_time for r in results),
                 linear_algebra_time=_sum_or_none(r.linear_algebra_time for r in results),
-                fallback_reason=first_failure if len(results) > 1 else "",
+                fallback_reason="; then ".join(failures[:len(results) - 1]),
                 profile=summarize(r.trace for r in results if r.trace))
             # Out of time is not a bad warm start: a cold retry would only spend more of it.
             if ok or attempt == len(attempts) - 1 or res.status == "time_limit":
@@ -368,8 +383,9 @@ class _PaceGuard:
 
     def __init__(self, limit: float | None, reference: float | None, reference_from: str,
                  grace: float = 0.0, factor: float | None = None,
-                 window: int | None = None) -> None:
+                 window: int | None = None, label: str = "warm solve") -> None:
         self.limit, self.reference, self.reference_from = limit, reference, reference_from
+        self.label = label  # which solve it judges, for describe()
         self.grace = grace
         self.factor = factor  # self-paced: limit = factor x this solve's first iterations
         self.window = window
@@ -381,7 +397,8 @@ class _PaceGuard:
 
     @classmethod
     def after(cls, previous: StageStats, cfg: LadderConfig,
-              earlier: list[float] | None = None) -> _PaceGuard | None:
+              earlier: list[float] | None = None,
+              label: str = "warm solve") -> _PaceGuard | None:
         """The guard for a warm solve following ``previous`` (None: off, or no reference).
 
         The reference is the median s/iteration over every iteration of the earlier stages
@@ -402,7 +419,7 @@ class _PaceGuard:
         else:
             reference, where = previous.wall_time / previous.iterations, f"stage {previous.index}"
         return cls(cfg.slow_warm_factor * reference, reference, where,
-                   cfg.slow_warm_grace, window=cfg.slow_warm_window)
+                   cfg.slow_warm_grace, window=cfg.slow_warm_window, label=label)
 
     @classmethod
     def self_paced(cls, cfg: LadderConfig) -> _PaceGuard | None:
@@ -441,7 +458,7 @@ class _PaceGuard:
                     f"{self.limit:.3g} s: {self.factor:g}x its first {self.MIN_ITERATIONS} "
                     f"iterations, {self.reference:.3g} s)")
         pace = f"the median of its last {self.window}" if self.window else "its mean"
-        return (f"warm solve slowed to {self.tripped:.3g} s per iteration ({pace}; limit "
+        return (f"{self.label} slowed to {self.tripped:.3g} s per iteration ({pace}; limit "
                 f"{self.limit:.3g} s; {self.reference_from}: {self.reference:.3g} s)")
 
 
