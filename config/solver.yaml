@@ -55,6 +55,14 @@ ladder:
   fallback_options:          # the retry of a failed first solve (cold, same start)
     initialize: {mu_strategy: monotone}  # biped N=100 stage 0, seed 0: 510 iterations, where
                              # adaptive drove mu to 1e5 and took 741 iterations of 1.3-1.8 s
+  rescue_options:            # a third solve (cold, same start) when the retry failed or crawled;
+    torque: {mu_strategy: monotone}  # the retry is then pace-guarded like a warm solve. Turn
+                             # 45 deg, gait seed 1, stage 4 from one start (240 s caps, other
+                             # jobs running): the cold adaptive retry crawled (98 it, 2.5 s/it,
+                             # lg(mu) 4.6), cold monotone solved (283 it, 126 s); with the pivot
+                             # tolerance at 1e-10 as well it ran out (983 it, steps 7e-4). The
+                             # 90 deg turn's stage 6 retry ended max_iter (twelfth session).
+                             # bench/findings.md, thirteenth session
   slow_start_factor: 3.0     # stage 0 is stopped for that retry when its mean s/iteration after
   slow_start_grace: 30.0     # its first 10 exceeds 3x theirs (judged after 30 s); null: off
   trace_iterations: true     # StageStats.profile: where the iterations went (no measurable cost)
