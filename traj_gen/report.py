@@ -59,6 +59,21 @@ def load_results(folder: str | Path) -> dict[str, Any]:
     return json.loads(path.read_text())
 
 
+def seeding_of(traj: Any) -> str:
+    """How a trajectory's seed was made: the seeding strategy its planner used ("line" for
+    ``consistent``, the straight line)."""
+    seeding = (traj.request or {}).get("seeding") or "consistent"
+    strategy = seeding.get("strategy", "consistent") if isinstance(seeding, dict) else seeding
+    return {"consistent": "line"}.get(str(strategy), str(strategy))
+
+
+def _seeding_mix(sums: dict[int, dict]) -> str:
+    counts: dict[str, int] = {}
+    for s in sums.values():
+        counts[s.get("seeding", "line")] = counts.get(s.get("seeding", "line"), 0) + 1
+    return ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+
+
 def summaries(folder: str | Path, index: dict[str, Any], robot: Any) -> dict[int, dict]:
     """summarize() of every successful seed's trajectory, by seed."""
     from traj_gen.analysis import summarize, turning
@@ -69,6 +84,7 @@ def summaries(folder: str | Path, index: dict[str, Any], robot: Any) -> dict[int
         if rec.get("success") and rec.get("file"):
             traj = Trajectory.load(Path(folder) / rec["file"])
             s = summarize(traj, robot)
+            s["seeding"] = seeding_of(traj)
             if "turn_system" in s:
                 # analysis.turning reads request["turn_angle"] as psi *increasing*; our turns
                 # are positive to the right (psi decreasing, tasks/turn.py). The final heading
@@ -128,6 +144,8 @@ def _seed_table(index: dict[str, Any], sums: dict[int, dict] | None = None) -> l
         if coarse.get("used"):  # the stages the coarse mesh solved are not among `stages`
             iters = f"{iters} + {coarse['iterations']} at N = {coarse['nodes']}"
         note = "optimum" if r.get("optimum") else ""
+        if r["seed"] in sums:
+            note = f"{note}, seeded: {sums[r['seed']]['seeding']}".lstrip(", ")
         if r.get("resumed"):
             note = f"{note}, resumed".lstrip(", ")
         if not r.get("success"):
@@ -264,6 +282,9 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
              "The last two columns count contact by the forces alone (a foot is in contact "
              "when loaded, without the 1 cm band; docs/analysis.md), against the same thesis "
              "columns.", "",
+             "Seeds are seeded by the random line (`line`, the thesis's random start) or, "
+             "since the thirteenth session, the turns by their apex's gait (`gait`; "
+             "docs/formulation.md, \"Seeding\"); the count of each is beside the seeds.", "",
              "| experiment | seeds solved / tried | duration | air | contact | slip | "
              "slip share [% of contact] | overshoot [deg] | contact by load | "
              "slip share by load [% of loaded time] |",
@@ -280,8 +301,9 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
                                 ref.get("contact_mean_ms")))
         cells.append(_side_cell([100 * s["slip_share_of_load"] for s in sums.values()],
                                 ref.get("slip_share_of_contact_pct")))
+        mix = f" ({_seeding_mix(sums)})" if sums else ""
         lines.append(f"| {index['experiment']} | {index['success_count']} / "
-                     f"{index['seed_count']} | " + " | ".join(cells) + " |")
+                     f"{index['seed_count']}{mix} | " + " | ".join(cells) + " |")
     return [*lines, ""]
 
 
