@@ -84,14 +84,15 @@ tasks:
                              # Biped 45 deg N=100, stage 0, seeds 0/1: 63/111 iterations (13/21
                              # s) against the random line's 847/1042 (195/256 s); the whole
                              # ladder of seed 0: J 79.5 against 125.6. thirteenth session
+      ladder:                # with the gait seed only (not on its fallback to the line):
+        stage_options:       # L-BFGS, one factorization per iteration, no inertia correction.
+          initialize: {hessian_approximation: limited-memory}  # N=100 stage 0, gait seeds
+                             # 0/1: 63/111 iterations against the exact Hessian's 396/378. From
+                             # the line, N=24, seed 0 stuck in stage 3. thirteenth session
     ladder:
       stage_options:         # the turn's stage 0 degenerates under adaptive: biped N=24 from
         initialize:          # the apex, seed 0: 534 iterations in 240 s vs monotone's 596 in
-          mu_strategy: monotone  # 104 s; seed 1: > 180 s vs 340 in 57 s (fifth session). The
-          hessian_approximation: limited-memory  # L-BFGS: one factorization per iteration,
-                             # no inertia correction. N=100 stage 0, gait seed, seed 0: 63
-                             # iterations against the exact Hessian's 396; line seeds 0/1:
-                             # 635/779 against 847/1042. bench/findings.md, thirteenth session
+          mu_strategy: monotone  # 104 s; seed 1: > 180 s vs 340 in 57 s (fifth session)
       fallback_options:      # The steady state (146/49 vs 436/203 iterations) and deceleration
         initialize: {mu_strategy: adaptive, hessian_approximation: exact}  # (200 vs 390) keep
                              # adaptive; acceleration is even (408 vs 432). bench/findings.md,

@@ -164,8 +164,14 @@ def test_shipped_turn_section_starts_monotone_and_falls_back_adaptive() -> None:
 
     cfg = PlannerSettings.load(robot="biped", task="turn").ladder
     stage0 = Stage(0, cfg.eps_start, "initialize")
-    assert cfg.options_for(stage0, final=False, warm_multipliers=False)["mu_strategy"] == \
-        "monotone"
-    assert cfg.fallback_options["initialize"] == {"mu_strategy": "adaptive"}
+    first = cfg.options_for(stage0, final=False, warm_multipliers=False)
+    assert first["mu_strategy"] == "monotone"
+    # L-BFGS first, but only from the gait seed (seeding.ladder), and its fallback is the
+    # exact Hessian with adaptive mu, not L-BFGS again
+    assert "hessian_approximation" not in first
+    seeded = PlannerSettings.load(robot="biped", task="turn").seeded_ladder
+    assert seeded["stage_options"]["initialize"] == {"hessian_approximation": "limited-memory"}
+    assert cfg.fallback_options["initialize"] == {"mu_strategy": "adaptive",
+                                                  "hessian_approximation": "exact"}
     other = PlannerSettings.load(robot="biped", task="deceleration").ladder
     assert "mu_strategy" not in other.options_for(stage0, final=False, warm_multipliers=False)

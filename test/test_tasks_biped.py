@@ -114,6 +114,12 @@ def test_right_turn_45_reaches_heading_and_velocity_direction(planned_turn, apex
     start_dir = math.atan2(steady.dq[0, iy], steady.dq[0, ix])
     end_dir = math.atan2(traj.dq[-1, iy], traj.dq[-1, ix])
     assert math.degrees(end_dir - start_dir) == pytest.approx(-45.0, abs=1.0)
+    # The node's library gave the apex with its gait file: the turn's default gait seed
+    # ran, with its L-BFGS stage 0 (optimize/seeding.py, config/solver.yaml tasks.turn).
+    seeding = traj.request["seeding"]
+    assert seeding["strategy"] == "gait", seeding
+    assert seeding["ladder"]["stage_options"]["initialize"]["hessian_approximation"] == \
+        "limited-memory"
 
 
 def test_stitched_accel_steady_decel_is_continuous(accel, steady, decel):

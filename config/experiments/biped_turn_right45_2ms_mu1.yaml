@@ -12,7 +12,7 @@ T: 1.0                     # s, expected time
 friction: cone             # the thesis's novel cone (Chapter 4)
 mu: 1.0                    # Chapter 4's sticky surface (the thesis states no mu for Ch. 5-6;
                            # the other presets take 0.2). docs/results/chapter5-6.md: why
-seeds: [0, 1, 2]         # the thesis's 5 are not needed for the question
+seeds: [0, 1, 2, 3, 4]     # thesis: 5 trajectories per experiment
 final_eps: 1.0e-4          # thesis: eps <= 1e-4 for every Chapter 5-6 trajectory
 backend: auto
 params:

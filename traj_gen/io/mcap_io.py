@@ -176,6 +176,7 @@ def read_trajectory_with_info(path: str | Path) -> tuple[Trajectory, dict[str, A
     info = {k: v for k, v in data.items()
             if k not in ("arrays", "extras", "request", "stages", "problem_size",
                          "verification", "coordinates", "joints", "feet")}
+    traj.source_path = str(path)  # as Trajectory.load does: the file it came from
     return traj, info
 
 

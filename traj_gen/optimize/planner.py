@@ -45,6 +45,10 @@ class PlannerSettings:
     ladder: LadderConfig
     seeding: str = "consistent"
     rate_range: float = 1.0
+    # Ladder overrides that hold only where ``seeding``'s own seed was written, not where it
+    # fell back to the line (``seeding.ladder``: the turn's L-BFGS stage 0 goes with its gait
+    # seed; from the line it left seed 0 of the N = 24 turn stuck in stage 3).
+    seeded_ladder: dict[str, Any] = field(default_factory=dict)
     verify: VerifyTolerances = field(default_factory=VerifyTolerances)
     coarse: CoarseStart = field(default_factory=CoarseStart)
 
@@ -66,6 +70,7 @@ class PlannerSettings:
         return cls(ladder=LadderConfig.from_dict(ladder),
                    seeding=str(seeding.get("strategy", "consistent")),
                    rate_range=float(seeding.get("rate_range", 1.0)),
+                   seeded_ladder=dict(seeding.get("ladder") or {}),
                    verify=VerifyTolerances.from_dict(data.get("verify")),
                    coarse=CoarseStart.from_dict(seeding.get("coarse")))
 
@@ -153,9 +158,13 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
         if stop():
             raise Cancelled("stopped before seeding")
         seeding = seed_problem(problem, seed, settings.seeding, settings.rate_range, gait)
+        run_cfg = cfg
+        if settings.seeded_ladder and seeding["strategy"] == settings.seeding:
+            run_cfg = LadderConfig.from_dict(merge_settings(asdict(cfg), settings.seeded_ladder))
+            seeding["ladder"] = settings.seeded_ladder  # the trajectory says what it ran
         coarse_record = None
         if coarse is not None:
-            coarse_record = coarse.start(problem, seed, cfg, gait, should_stop=should_stop,
+            coarse_record = coarse.start(problem, seed, run_cfg, gait, should_stop=should_stop,
                                          deadline=deadline, heartbeat=heartbeat)
             lap("coarse_ladder_s")
         history: list[dict[str, Any]] = []
@@ -171,8 +180,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
         stages = None
         if coarse_record is not None and coarse_record["used"] \
                 and coarse_record["fine_ladder"] == "continue":
-            stages = continue_after(cfg, coarse_record["until_eps"])
-        result = run_ladder(problem, backend, cfg, progress=on_stage, should_stop=should_stop,
+            stages = continue_after(run_cfg, coarse_record["until_eps"])
+        result = run_ladder(problem, backend, run_cfg, progress=on_stage, should_stop=should_stop,
                             deadline=deadline, seed=seed, heartbeat=heartbeat, stages=stages)
         lap("ladder_s")
         if not result.success:

@@ -84,9 +84,7 @@ def load_trajectory(path: str | Path) -> Any:
     if path.suffix == ".mcap":
         from traj_gen.io.mcap_io import read_trajectory
 
-        traj = read_trajectory(path)
-        traj.source_path = str(path)
-        return traj
+        return read_trajectory(path)
     raise InvalidRequest("extras.apex_from", f"allowed: a .npz or .mcap file, got {path.name}")
 
 
