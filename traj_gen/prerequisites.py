@@ -82,8 +82,10 @@ def resolve(request: PlanRequest, pres: Sequence[PlanRequest], library: Library,
                                           namespace=namespace, use_library=use_library))
         log(f"{request.task}: {found[-1].note}")
     files = [f.path for f in found]  # a library file each: found there or recorded there
+    # The gait file is the library's too, solved now or found: the same request id either way.
     attached = attach_prerequisites(request, [f.traj for f in found],
-                                    [f"library:{p.name}" for p in files])
+                                    [f"library:{p.name}" for p in files],
+                                    gaits=[str(p) for p in files])
     return Resolved(attached.validate(), "; ".join(f.note for f in found), files)
 
 

@@ -322,14 +322,18 @@ def _prereq_overrides(over: dict[str, Any]) -> dict[str, Any]:
     return dict(over)
 
 
-def attach_prerequisites(request: PlanRequest, trajs: Sequence[Any],
-                         sources: Sequence[str]) -> PlanRequest:
-    """The request with the apex of its (steady-state) prerequisite in extras["apex"]."""
+def attach_prerequisites(request: PlanRequest, trajs: Sequence[Any], sources: Sequence[str],
+                         gaits: Sequence[str] | None = None) -> PlanRequest:
+    """The request with the apex of its (steady-state) prerequisite in extras["apex"], and
+    the file of its gait (``gaits``, else the file the trajectory was loaded from, if any:
+    the turn's gait seed)."""
     from traj_gen.tasks.apex import apex_state
 
     if not trajs:
         return request
     apex = apex_state(trajs[0], source=sources[0])
+    if gaits:
+        apex = replace(apex, gait=gaits[0])
     return replace(request, extras={**request.extras, "apex": apex.as_extras()})
 
 
