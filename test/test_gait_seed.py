@@ -121,3 +121,13 @@ def test_the_gait_file_is_provenance_not_problem(gait):
         replace(turn_request(apex={**bare, "gait": 3}), extras={
             "apex": {**bare, "gait": 3}}).validate()
     assert exc.value.field == "extras.apex.gait"
+
+
+def test_the_gait_seeds_ladder_is_checked_when_the_settings_load():
+    from traj_gen.optimize.planner import PlannerSettings
+
+    turn = PlannerSettings.load(robot="biped", task="turn")
+    assert turn.seeding == "gait" and turn.seeded_ladder  # the turn's defaults
+    assert PlannerSettings.load(robot="biped", task="steady-state").seeded_ladder == {}
+    with pytest.raises(ValueError, match="bogus"):
+        PlannerSettings.load({"seeding": {"strategy": "gait", "ladder": {"bogus": 1}}})

@@ -67,6 +67,8 @@ class PlannerSettings:
             section = (data.get(group) or {}).get(name) or {} if name is not None else {}
             ladder = merge_settings(ladder, section.get("ladder") or {})
             seeding = merge_settings(seeding, section.get("seeding") or {})
+        if seeding.get("ladder"):  # its errors now, not after a seed was written
+            LadderConfig.from_dict(merge_settings(ladder, seeding["ladder"]))
         return cls(ladder=LadderConfig.from_dict(ladder),
                    seeding=str(seeding.get("strategy", "consistent")),
                    rate_range=float(seeding.get("rate_range", 1.0)),
