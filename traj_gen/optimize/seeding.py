@@ -88,7 +88,7 @@ def seed_problem(problem: Problem, seed: int, strategy: str = "consistent",
             return {"strategy": "gait", **seed_from_gait(problem, gait, rng)}
         strategy = "consistent"
         record = {"strategy": strategy, "asked": "gait",
-                  "why": "no gait trajectory came with the apex (extras.apex.gait)"}
+                  "why": "no readable gait file came with the apex (extras.apex.gait)"}
     else:
         record = {"strategy": strategy}
     _seed_random(problem, rng, strategy, rate_range)
