@@ -131,3 +131,22 @@ def test_the_gait_seeds_ladder_is_checked_when_the_settings_load():
     assert PlannerSettings.load(robot="biped", task="steady-state").seeded_ladder == {}
     with pytest.raises(ValueError, match="bogus"):
         PlannerSettings.load({"seeding": {"strategy": "gait", "ladder": {"bogus": 1}}})
+
+
+def test_a_gait_held_in_memory_seeds_the_turn_without_a_file(biped, gait):
+    """A grid's prerequisite solved in the same run reaches the turn's seeds as a Trajectory
+    with no file (grid.seed_task): the planner takes the gait from memory, not the line."""
+    from traj_gen.optimize.planner import PlannerSettings, gait_seed_for
+    from traj_gen.runner import attach_prerequisites
+
+    fresh = Trajectory.load(GAIT)
+    fresh.source_path = ""  # as solved on a worker, never saved
+    request = attach_prerequisites(turn_request(), [fresh], ["steady-state:in-run"])
+    problem, task, params = build_problem(request, biped)
+    assert params.apex_gait == ""
+    settings = PlannerSettings.load(robot="biped", task="turn")
+    assert gait_seed_for(task, params, settings) is None  # no file: the line, before
+    seed = gait_seed_for(task, params, settings, fresh)
+    assert seed.gait is fresh and seed.heading_change == pytest.approx(-math.pi / 4)
+    record = seed_problem(problem, 0, "gait", gait=seed)
+    assert record["strategy"] == "gait" and "memory" in record["gait"]

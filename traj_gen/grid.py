@@ -140,9 +140,12 @@ def seed_task(request_data: dict[str, Any], prerequisites: Sequence[TaskResult] 
                            "wall_time_s": 0.0, "stages": [], "failed_checks": [],
                            "message": f"prerequisite {src} failed: {reason}",
                            "solved_on": where_solved()})
+    gait = None
     if prerequisites:
         request = attach_prerequisites(request, [p.traj for p in prerequisites], sources)
-    record, traj = solve_seed_trajectory(request)
+        # Solved in this run, the gait has no file yet: the turn's gait seed takes it as is.
+        gait = prerequisites[0].traj
+    record, traj = solve_seed_trajectory(request, gait)
     record["solved_on"] = where_solved()
     if traj is not None:
         traj.request["solved_on"] = record["solved_on"]

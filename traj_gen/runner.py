@@ -339,9 +339,11 @@ def attach_prerequisites(request: PlanRequest, trajs: Sequence[Any], sources: Se
 
 # ----- seeds --------------------------------------------------------------------------------
 
-def solve_seed_trajectory(request: PlanRequest) -> tuple[dict[str, Any], Any]:
+def solve_seed_trajectory(request: PlanRequest,
+                          gait: Any | None = None) -> tuple[dict[str, Any], Any]:
     """One seed's ladder (``request.seeds[0]``): its results.json record (``file`` not yet
-    set) and its Trajectory (None when no trajectory came out). SolveFailed is a record."""
+    set) and its Trajectory (None when no trajectory came out). SolveFailed is a record.
+    ``gait``: the apex's gait Trajectory in memory (plan's ``gait``)."""
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.planner import plan
 
@@ -350,7 +352,7 @@ def solve_seed_trajectory(request: PlanRequest) -> tuple[dict[str, Any], Any]:
     record: dict[str, Any] = {"seed": seed, "success": False, "file": None}
     try:
         traj = plan(request, progress=stage_printer(f"seed {seed}", t0, say),
-                    heartbeat=heartbeat_printer(f"seed {seed}", say))
+                    heartbeat=heartbeat_printer(f"seed {seed}", say), gait=gait)
     except SolveFailed as exc:
         record["wall_time_s"] = time.monotonic() - t0
         record["message"] = str(exc)

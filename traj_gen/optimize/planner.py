@@ -94,12 +94,14 @@ def load_robot_model(name: str) -> Any:
     return load_robot(name)
 
 
-def gait_seed_for(task: Any, params: Any, settings: PlannerSettings) -> GaitSeed | None:
+def gait_seed_for(task: Any, params: Any, settings: PlannerSettings,
+                  gait: Trajectory | None = None) -> GaitSeed | None:
     """The gait strategy's input where the settings ask for it and the task has one (the
-    turn: ``Turn.gait_seed``); None otherwise (seed_problem then records why)."""
+    turn: ``Turn.gait_seed``; ``gait``: the apex's gait held in memory); None otherwise
+    (seed_problem then records why)."""
     if settings.seeding != "gait" or not hasattr(task, "gait_seed"):
         return None
-    return task.gait_seed(params)
+    return task.gait_seed(params, gait)
 
 
 def build_problem(request: PlanRequest, robot: Any | None = None) -> tuple[Problem, Any, Any]:
@@ -118,11 +120,13 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
          should_stop: Callable[[], bool] | None = None, *,
          settings: PlannerSettings | None = None, robot: Any | None = None,
          backend: Backend | None = None,
-         heartbeat: Callable[[Heartbeat], None] | None = None) -> Trajectory:
+         heartbeat: Callable[[Heartbeat], None] | None = None,
+         gait: Trajectory | None = None) -> Trajectory:
     """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled.
 
     ``progress`` gets every finished stage, ``heartbeat`` every iteration of the running one
-    (run_ladder).
+    (run_ladder). ``gait`` is the steady-state gait the request's apex came from, where the
+    caller holds it in memory rather than as the apex's gait file (the turn's gait seed).
 
     ``robot`` skips loading the model again; ``backend`` replaces the one
     ``request.backend`` names (e.g. an instrumented wrapper). Where the time went before
@@ -154,7 +158,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     coarse = _CoarseMesh.build(request, settings, problem.robot)
     lap("coarse_build_s")
 
-    gait = gait_seed_for(task, params, settings)
+    gait = gait_seed_for(task, params, settings, gait)
     attempts: list[SeedAttempt] = []
     for seed in request.seeds[: request.max_seed_attempts]:
         if stop():

@@ -95,12 +95,15 @@ class Turn(ApexTask):
                                     turn_deg=float(getattr(request, "turn_angle", 45.0)),
                                     final_velocity=extras.get("final_velocity", "rotated"))
 
-    def gait_seed(self, params: TurnParams) -> Any:
+    def gait_seed(self, params: TurnParams, gait: Any | None = None) -> Any:
         """The gait seed's input (optimize/seeding.py, strategy ``gait``): the gait the apex
-        came from and the turn's heading change; None when the apex came without its gait
-        file or the file is gone (the seeding then says why)."""
+        came from and the turn's heading change. ``gait`` is that Trajectory where the caller
+        holds it in memory (a grid's prerequisite solved in the same run); otherwise it is
+        read from the apex's gait file. None when there is neither (the seeding says why)."""
         from traj_gen.optimize.seeding import GaitSeed
 
+        if gait is not None:
+            return GaitSeed(gait, params.delta, params.apex_gait or "in memory (prerequisite)")
         if not params.apex_gait or not Path(params.apex_gait).expanduser().is_file():
             return None
         return GaitSeed(load_trajectory(params.apex_gait), params.delta, params.apex_gait)
