@@ -150,3 +150,31 @@ def test_a_gait_held_in_memory_seeds_the_turn_without_a_file(biped, gait):
     assert seed.gait is fresh and seed.heading_change == pytest.approx(-math.pi / 4)
     record = seed_problem(problem, 0, "gait", gait=seed)
     assert record["strategy"] == "gait" and "memory" in record["gait"]
+
+
+@pytest.mark.parametrize("task", ["acceleration", "deceleration"])
+def test_the_ramps_run_from_rest_into_the_gait_and_out_of_it(biped, task):
+    """Acceleration's seed ends at the apex, deceleration's at rest (x free in both: the
+    end's equality constraints; the start is fixed by bounds). Both are much nearer the
+    dynamics than the line."""
+    request = PlanRequest(robot="biped", task=task, nodes=N, backend="casadi",
+                          extras={"horizon": 1.0, "apex_from": str(GAIT)})
+    problem, task_obj, params = build_problem(request, biped)
+    record = seed_problem(problem, 0, "gait", gait=task_obj.gait_seed(params))
+    accel = task == "acceleration"
+    assert record["ramp"] == ("in" if accel else "out")
+    m, nq = problem.m, problem.nq
+    end_q = np.array([m.q[N - 1, 3, i].value for i in range(nq)])
+    end_dq = np.array([m.dq[N - 1, 3, i].value for i in range(nq)])
+    want_q = np.asarray(params.apex.q if accel else biped.q_rest, dtype=float)
+    want_dq = np.asarray(params.apex.dq) if accel else np.zeros(nq)
+    x, y = (list(biped.coordinates).index(c) for c in ("x", "y"))
+    others = [i for i in range(nq) if i not in (x, y)]
+    assert np.abs(end_q[others] - want_q[others]).max() < 1e-6
+    assert np.abs(end_dq - want_dq).max() < 1e-6
+    # the path is the ramped velocity integrated: forward, less far than the gait's 2 m/s,
+    # with the gait's sideways drift (8 mm)
+    assert 0.2 < end_q[x] < 0.9 * 2.0 * N * record["step_s"] and abs(end_q[y]) < 0.02
+    from_gait = _residual(problem)
+    seed_problem(problem, 0, "consistent")
+    assert from_gait < 0.4 * _residual(problem)  # measured at N = 12: 0.29/0.33 vs 0.99 BW

@@ -24,6 +24,10 @@ are 0.01 (in BW and stall torques).
              (seeds 0 and 1) against the line's 847 and 1042 (bench/findings.md, thirteenth
              session). Without a gait (an apex given as bare numbers) it falls back to
              ``consistent``, and the trajectory's request says so (``seeding``).
+             Acceleration and deceleration ramp the gait in from rest, or out to it, over
+             the same window: q = q_rest + w (q_gait - q_rest) with w a smoothstep from 0 to
+             1 (or 1 to 0), the base's speed w times the gait's, forces and torques blended
+             between standing (half the weight on each foot, no torque) and the gait's.
 """
 
 from __future__ import annotations
@@ -44,16 +48,24 @@ SMALL = 0.01
 # The heading window of the gait seed: it starts in [0, 0.3] and ends in [0.7, 1] of the span.
 BLEND_START = (0.0, 0.3)
 BLEND_END = (0.7, 1.0)
+RAMPS = ("", "in", "out")
 
 
 @dataclass(frozen=True)
 class GaitSeed:
     """What the ``gait`` strategy repeats: a steady-state Trajectory starting at the task's
-    apex, and the heading change (rad) the task asks of psi."""
+    apex, the heading change (rad) the task asks of psi, and its ramp: "in" from the
+    robot's rest pose into the gait (acceleration), "out" from the gait to rest
+    (deceleration), "" the gait throughout."""
 
     gait: Any  # Trajectory
     heading_change: float = 0.0
     source: str = ""  # where the gait was read from, for the trajectory's request record
+    ramp: str = ""
+
+    def __post_init__(self) -> None:
+        if self.ramp not in RAMPS:
+            raise ValueError(f"gait seed: ramp {self.ramp!r}; allowed {RAMPS}")
 
 
 def set_within_bounds(var: Any, value: float) -> None:
@@ -195,6 +207,9 @@ def seed_from_gait(problem: Problem, seed: GaitSeed, rng: np.random.Generator,
     gait_t = gait.t - gait.t[0]
     q, dq, ddq = (np.stack([np.interp(phase, gait_t, arr[:, i]) for i in range(len(coords))],
                            axis=-1) for arr in (gait.q, gait.dq, gait.ddq))
+    if seed.ramp:
+        rest = np.asarray(problem.robot.q_rest, dtype=float)
+        q, dq, ddq = _ramped(q, dq, ddq, rest, _ramp_weight(times, a, b, seed.ramp), (ix, iy))
     psi_off, psi_rate = heading(times)
     c, s = np.cos(psi_off), np.sin(psi_off)
     for arr in (dq, ddq):  # the horizontal rates turn with the heading
@@ -217,14 +232,52 @@ def seed_from_gait(problem: Problem, seed: GaitSeed, rng: np.random.Generator,
     rel = gait.node_times - gait.node_times[0]
     nodes = np.clip(np.searchsorted(rel, np.mod(mid, period), side="right") - 1,
                     0, len(rel) - 2)
+    w_mid = (_ramp_weight(mid, a, b, seed.ramp)[0] if seed.ramp else np.ones(N))
+    standing = 1.0 / problem.n_feet  # BW per foot
     for n in range(N):
         cn, sn = math.cos(mid_off[n]), math.sin(mid_off[n])
+        w = float(w_mid[n])
         for f in range(problem.n_feet):
-            fx, fy, fz = (float(v) for v in gait.grf[nodes[n], f])
+            fx, fy, fz = (w * float(v) / problem.bw for v in gait.grf[nodes[n], f])
+            fz += (1.0 - w) * standing
             for axis, value in enumerate((cn * fx - sn * fy, sn * fx + cn * fy, fz)):
-                set_within_bounds(m.grf[n, f, axis], value / problem.bw)
+                set_within_bounds(m.grf[n, f, axis], value)
         for k in range(problem.n_joints):
-            set_within_bounds(m.taus[n, k], float(gait.tau[nodes[n], k]) / problem.tau_max)
+            set_within_bounds(m.taus[n, k], w * float(gait.tau[nodes[n], k]) / problem.tau_max)
     problem.friction.seed(problem, write_foot_heights(problem, qc, dqc))
-    return {"gait": seed.source, "periods": periods, "step_s": h,
-            "heading_window_s": [a, b]}
+    record = {"gait": seed.source, "periods": periods, "step_s": h,
+              "heading_window_s": [a, b]}
+    if seed.ramp:
+        record["ramp"] = seed.ramp
+    return record
+
+
+def _ramp_weight(t: np.ndarray, a: float, b: float, ramp: str,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The gait's weight w(t) and its first two derivatives: a smoothstep over [a, b], from
+    0 to 1 ("in") or 1 to 0 ("out"), flat outside, so the seed starts and ends at rest."""
+    d = b - a
+    s = np.clip((t - a) / d, 0.0, 1.0)
+    inside = (t > a) & (t < b)
+    w, dw, ddw = 3 * s**2 - 2 * s**3, np.where(inside, 6 * s * (1 - s) / d, 0.0), \
+        np.where(inside, (6 - 12 * s) / d**2, 0.0)
+    if ramp == "out":
+        return 1.0 - w, -dw, -ddw
+    return w, dw, ddw
+
+
+def _ramped(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, rest: np.ndarray,
+            weight: tuple[np.ndarray, np.ndarray, np.ndarray], horizontal: tuple[int, int],
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The gait's samples (points, nq) blended with the rest pose, q = rest + w (q - rest),
+    differentiated exactly; the base's horizontal rates are w times the gait's (its path is
+    integrated from them afterwards)."""
+    w, dw, ddw = (c[:, None] for c in weight)
+    off = q - rest
+    q_r = rest + w * off
+    dq_r = dw * off + w * dq
+    ddq_r = ddw * off + 2 * dw * dq + w * ddq
+    for i in horizontal:
+        dq_r[:, i] = w[:, 0] * dq[:, i]
+        ddq_r[:, i] = dw[:, 0] * dq[:, i] + w[:, 0] * ddq[:, i]
+    return q_r, dq_r, ddq_r

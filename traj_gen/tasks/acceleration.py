@@ -36,6 +36,7 @@ class AccelerationParams(ApexTaskParams):
 
 class Acceleration(ApexTask):
     name = "acceleration"
+    ramp = "in"  # its gait seed ramps the gait in from rest
     Params = AccelerationParams
 
     def params(self, request: Any) -> AccelerationParams:

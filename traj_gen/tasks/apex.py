@@ -256,9 +256,29 @@ class ApexTask:
     and T from the params."""
 
     robot = "biped"
+    ramp = ""  # the gait seed's ramp (optimize/seeding.GaitSeed): "in" from rest, "out" to it
 
     def prerequisites(self, request: Any) -> list:
         return apex_prerequisites(request)
+
+    def heading_change(self, params: ApexTaskParams) -> float:
+        """The heading change (rad) the task asks of psi: the gait seed turns by it."""
+        return 0.0
+
+    def gait_seed(self, params: ApexTaskParams, gait: Any | None = None) -> Any:
+        """The gait seed's input (optimize/seeding.py, strategy ``gait``): the gait the apex
+        came from, the task's heading change and ramp. ``gait`` is that Trajectory where
+        the caller holds it in memory (a grid's prerequisite solved in the same run);
+        otherwise it is read from the apex's gait file. None when there is neither (the
+        seeding then says why)."""
+        from traj_gen.optimize.seeding import GaitSeed
+
+        if gait is None:
+            if not params.apex_gait or not Path(params.apex_gait).expanduser().is_file():
+                return None
+            gait = load_trajectory(params.apex_gait)
+        return GaitSeed(gait, self.heading_change(params),
+                        params.apex_gait or "in memory (prerequisite)", ramp=self.ramp)
 
     def horizon(self, params: ApexTaskParams) -> float:
         return params.horizon

@@ -46,6 +46,7 @@ class DecelerationParams(ApexTaskParams):
 
 class Deceleration(ApexTask):
     name = "deceleration"
+    ramp = "out"  # its gait seed ramps the gait out to rest
     Params = DecelerationParams
 
     def params(self, request: Any) -> DecelerationParams:

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,7 +40,6 @@ from traj_gen.tasks.apex import (
     check_range,
     constrain_end,
     fix_start_state,
-    load_trajectory,
     state_gap,
     task_extras,
 )
@@ -95,18 +93,8 @@ class Turn(ApexTask):
                                     turn_deg=float(getattr(request, "turn_angle", 45.0)),
                                     final_velocity=extras.get("final_velocity", "rotated"))
 
-    def gait_seed(self, params: TurnParams, gait: Any | None = None) -> Any:
-        """The gait seed's input (optimize/seeding.py, strategy ``gait``): the gait the apex
-        came from and the turn's heading change. ``gait`` is that Trajectory where the caller
-        holds it in memory (a grid's prerequisite solved in the same run); otherwise it is
-        read from the apex's gait file. None when there is neither (the seeding says why)."""
-        from traj_gen.optimize.seeding import GaitSeed
-
-        if gait is not None:
-            return GaitSeed(gait, params.delta, params.apex_gait or "in memory (prerequisite)")
-        if not params.apex_gait or not Path(params.apex_gait).expanduser().is_file():
-            return None
-        return GaitSeed(load_trajectory(params.apex_gait), params.delta, params.apex_gait)
+    def heading_change(self, params: TurnParams) -> float:
+        return params.delta
 
     def apply(self, problem: Any, params: TurnParams) -> None:
         apex = params.apex
