@@ -37,24 +37,32 @@ def test_committed_trajectory_passes_the_verifier(path: Path):
     assert traj.n_nodes == req["nodes"]
 
 
+SPEED_NAMES = {0.5: "05ms", 1.0: "1ms", 2.0: "2ms", 4.0: "4ms"}  # the steady presets' names
+
+
 def test_committed_runs_resume_as_the_same_problems():
     """`traj-gen run ... --out docs/results/chapter5-6_runs --resume` would solve no committed
     seed again: every committed trajectory poses its preset's problem, the apex tasks from
-    the committed steady optimum (numbers, not the file they were first read from). A seed
-    recorded as failed has no file; a resume tries it again."""
+    the committed steady optimum at their speed (numbers, not the file they were first read
+    from). A seed recorded as failed has no file; a resume tries it again."""
     from dataclasses import replace
 
     from traj_gen.runner import load_experiment, same_problem
     from traj_gen.tasks.apex import apex_state
 
     runs = RESULTS / "chapter5-6_runs"
-    steady = json.loads((runs / "biped_steady_2ms" / "results.json").read_text())
-    apex = apex_state(Trajectory.load(runs / "biped_steady_2ms" / steady["optimum_file"]))
+
+    def apex_at(speed: float):
+        folder = runs / f"biped_steady_{SPEED_NAMES[speed]}"
+        steady = json.loads((folder / "results.json").read_text())
+        return apex_state(Trajectory.load(folder / steady["optimum_file"]))
+
     for index_path in sorted(runs.glob("*/results.json")):
         index = json.loads(index_path.read_text())
         exp = load_experiment(index["experiment"])
         request = exp.request
         if request.task != "steady-state":
+            apex = apex_at(request.target_speed)
             request = replace(request, extras={**request.extras, "apex": apex.as_extras()})
         for rec in (r for r in index["seeds"] if r["success"]):
             path = index_path.parent / rec["file"]
