@@ -93,6 +93,11 @@ tasks:
       stage_options:         # the turn's stage 0 degenerates under adaptive: biped N=24 from
         initialize:          # the apex, seed 0: 534 iterations in 240 s vs monotone's 596 in
           mu_strategy: monotone  # 104 s; seed 1: > 180 s vs 340 in 57 s (fifth session)
+        torque:              # warm monotone (mu from warm_extra's 1e-4): 45 deg N=100, seeds
+          mu_strategy: monotone  # 0/1: 572 -> 456 s (1510 -> 1343 it, J 79.5 -> 78.2) and
+                             # 750 -> 510 s (2032 -> 1451 it, J 246.7 -> 86.0). Not global: on
+                             # the monopod N=50, 4 cases x 2 seeds, median 42.8 -> 66.8 s,
+                             # iterations +22 %. bench/findings.md, fourteenth session
       fallback_options:      # The steady state (146/49 vs 436/203 iterations) and deceleration
         initialize: {mu_strategy: adaptive, hessian_approximation: exact}  # (200 vs 390) keep
                              # adaptive; acceleration is even (408 vs 432). bench/findings.md,
