@@ -78,6 +78,17 @@ tasks:
   monopod-hop:
     seeding:                 # same; N=50, 4 cases x 2 seeds: median 44.0 -> 36.2 s, sum -24 %,
       coarse: {divisor: 4, until_eps: 10.0, fine_ladder: continue}  # 16/16 verified
+  acceleration:
+    seeding:                 # from rest into the apex's gait (optimize/seeding.py, ramp "in")
+      strategy: gait         # with L-BFGS, as the turn: N=100 stage 0, seed 0: 35 iterations
+      ladder:                # (6 s) against the line's 716 (299 s; twelfth session)
+        stage_options:
+          initialize: {hessian_approximation: limited-memory}
+    ladder:
+      stage_options:         # warm monotone torque stages, as the turn: seed 0 from the ramp
+        torque:              # solved in 619 s (1499 it, verified); with the adaptive update its
+          mu_strategy: monotone  # stage 7 crawled and failed at max_iter (1772 s), as the line
+                             # seed's stage 6 had (1446 s). bench/findings.md, fourteenth session
   turn:
     seeding:
       strategy: gait         # the apex's own gait, repeated and turned (optimize/seeding.py).
