@@ -116,11 +116,13 @@ def apex_extras(steady):
 
 
 @pytest.fixture(scope="session")
-def accel(biped, apex_extras, tmp_path_factory):
+def accel(biped, steady, apex_extras, tmp_path_factory):
     from biped_cases import plan_task
 
+    # With its gait, as the grid plans it: the ramp seed. From the line, with the warm
+    # monotone torque stages, it took 925 iterations at this N; from the ramp 717.
     return _once_per_run(tmp_path_factory, "accel",
-                         lambda: plan_task(biped, "acceleration", apex_extras))
+                         lambda: plan_task(biped, "acceleration", apex_extras, gait=steady))
 
 
 @pytest.fixture(scope="session")
