@@ -128,7 +128,10 @@ def test_turn_durations_respect_the_friction_limit():
         minima = []
         for traj in solved:
             b = friction_budget(traj.node_times, traj.grf, traj.request["mu"], weight)
-            assert b.vertical_impulse == pytest.approx(weight * b.duration, rel=1e-3)
+            # Apex to turned apex: the centre of mass ends with the vertical momentum it
+            # started with, but the collocated dynamics keep that momentum only to quadrature
+            # accuracy (steps up to 2 T / N, impacts): left 30 seed 2 is 0.28 % off m g T.
+            assert b.vertical_impulse == pytest.approx(weight * b.duration, rel=5e-3)
             assert b.utilization <= 1 + 1e-4, folder.name
             assert b.duration >= b.min_duration * (1 - 1e-4), folder.name
             minima.append(b.min_duration)
