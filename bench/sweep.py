@@ -53,6 +53,7 @@ def _line(s: Any) -> str:
     p = s.profile
     return (f"  stage {s.index} eps {s.eps:7.0e} {s.objective_name[:6]:6s} {s.status:10s} "
             f"it {s.iterations:5d} {s.wall_time:7.1f} s  ms/it {p.get('ms_per_iteration', 0):5.0f}"
+            f" (CPU {p.get('cpu_ms_per_iteration', 0):5.0f})"
             f"  fact/it {p.get('factorizations_per_iteration', 0):4.2f}"
             f"  lg(mu) {p.get('max_lg_mu', float('nan')):4.1f}"
             f"  step {p.get('median_alpha_pr', float('nan')):.2g}"

@@ -30,6 +30,8 @@ ladder:
   print_level: 0
   stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
+  # Paces and graces below are the solving thread's CPU seconds (not wall: the path would
+  # depend on the machine's load; optimize/ladder.py, bench/findings.md sixteenth session).
   slow_warm_factor: 4.0      # a warm-multiplier solve whose pace is > 4x the median s/iteration
   slow_warm_grace: 40.0      # of the plan's earlier stages, judged after 40 s, is dropped for the
   slow_warm_window: 10       # cold retry; its pace: the median of its last 10 iterations (null:

@@ -46,6 +46,9 @@ def test_casadi_trace_has_every_iteration_and_sees_regularization() -> None:
     steps = range(1, res.iterations + 1)
     assert all(trace["time"][k] > 0 for k in steps)
     assert sum(trace["time"]) <= res.wall_time + 1e-3
+    # the solving thread's CPU time: never negative, never more than the wall time it took
+    assert all(trace["cpu_time"][k] >= 0 for k in steps)
+    assert sum(trace["cpu_time"]) <= sum(trace["time"]) + 1e-3
     # A regularized step costs at least one factorization more (delta_w = 0 is tried first);
     # an unregularized one exactly one, and the trace lines the two up.
     regularized = [k for k in steps if trace["regularization"][k] > 0]
@@ -81,11 +84,13 @@ def test_pivot_tolerance_per_iteration_from_the_journal() -> None:
 
 
 def test_profile_summarizes_the_steps_not_the_start() -> None:
-    trace = {"time": [9.0, 0.1, 0.1, 0.4, 0.2], "mu": [0.1, 0.1, 1e-2, 1e3, 1e-3],
+    trace = {"time": [9.0, 0.1, 0.1, 0.4, 0.2], "cpu_time": [1.0, 0.1, 0.1, 0.3, 0.05],
+             "mu": [0.1, 0.1, 1e-2, 1e3, 1e-3],
              "regularization": [0.0, 0.0, 1e-4, 1e2, 0.0],
              "alpha_pr": [0.0, 1.0, 1.0, 1e-3, 0.5], "factorizations": [0, 1, 2, 5, 1]}
     p = summarize([trace])
     assert p["ms_per_iteration"] == pytest.approx(150.0)  # median of 0.1, 0.1, 0.4, 0.2 s
+    assert p["cpu_ms_per_iteration"] == pytest.approx(100.0)
     assert p["factorizations_per_iteration"] == pytest.approx(9 / 4)
     assert p["regularized_share"] == pytest.approx(0.5)
     assert p["max_lg_rg"] == pytest.approx(2.0) and p["max_lg_mu"] == pytest.approx(3.0)

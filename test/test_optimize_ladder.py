@@ -187,9 +187,16 @@ def test_pace_guard_drops_slow_warm_starts_for_the_cold_retry(robot):
         assert s.iterations >= _PaceGuard.MIN_ITERATIONS + 1  # the warm part, then cold
 
 
-def test_pace_guard_limit_grace_and_off_switch():
+def _spin(cpu_seconds):
+    """Burn this thread's CPU for ``cpu_seconds``: what the pace guard measures."""
     import time
 
+    end = time.thread_time() + cpu_seconds
+    while time.thread_time() < end:
+        pass
+
+
+def test_pace_guard_limit_grace_and_off_switch():
     from traj_gen.optimize.ladder import _PaceGuard
     from traj_gen.trajectory import StageStats
 
@@ -203,11 +210,11 @@ def test_pace_guard_limit_grace_and_off_switch():
     assert _PaceGuard.after(replace(previous, iterations=0), LadderConfig()) is None
     # A previous stage slowed by its own degenerate stretch: its median iteration, not its
     # mean, sets the limit (4 x 0.05 s, not 4 x 0.2 s).
-    slowed = replace(previous, profile={"ms_per_iteration": 50.0})
+    slowed = replace(previous, profile={"cpu_ms_per_iteration": 50.0})
     assert _PaceGuard.after(slowed, LadderConfig()).limit == pytest.approx(0.2)
     # With the earlier stages' iteration times, their median: a stage whose cold retry
     # crawled (its own median 2 s) does not loosen the limit for the next one.
-    crawled = replace(previous, profile={"ms_per_iteration": 2000.0})
+    crawled = replace(previous, profile={"cpu_ms_per_iteration": 2000.0})
     earlier = [0.1] * 300 + [4.0] * 100
     pooled = _PaceGuard.after(crawled, LadderConfig(), earlier)
     assert pooled.limit == pytest.approx(0.4) and pooled.reference_from == "the earlier stages"
@@ -215,9 +222,26 @@ def test_pace_guard_limit_grace_and_off_switch():
         guard = _PaceGuard(0.0, 0.2, "stage 2", grace=grace)
         ticks = []
         for _ in range(_PaceGuard.MIN_ITERATIONS + 1):
-            time.sleep(1e-3)
+            _spin(1e-3)
             ticks.append(guard.tick())
         assert ticks[-1] is trips and not any(ticks[:-1])
+
+
+def test_pace_guard_judges_cpu_time_not_the_wait_for_a_busy_machine():
+    """An iteration that waits (another job has the core) costs wall time, not CPU time:
+    the guard lets it pass, so a seed's ladder path does not depend on the machine's load.
+    The same iterations spending that time on the CPU trip it."""
+    import time
+
+    from traj_gen.optimize.ladder import _PaceGuard
+
+    for work, trips in ((time.sleep, False), (_spin, True)):
+        guard = _PaceGuard(5e-3, 1e-3, "stage 2", grace=0.0)
+        ticks = [guard.tick()]
+        for _ in range(_PaceGuard.MIN_ITERATIONS):
+            work(0.02)
+            ticks.append(guard.tick())
+        assert ticks[-1] is trips and not any(ticks[:-1]), work
 
 
 class _Recording:
@@ -280,8 +304,6 @@ def test_a_first_solve_that_slows_down_is_retried_with_its_fallback_options(robo
 
 
 def test_self_paced_guard_judges_against_its_own_first_iterations():
-    import time
-
     from traj_gen.optimize.ladder import _PaceGuard
 
     assert _PaceGuard.self_paced(LadderConfig(slow_start_factor=None)) is None
@@ -290,7 +312,7 @@ def test_self_paced_guard_judges_against_its_own_first_iterations():
         guard = _PaceGuard.self_paced(LadderConfig(slow_start_factor=3.0, slow_start_grace=0.0))
         ticks = [guard.tick()]  # iteration 0
         for k in range(2 * n):
-            time.sleep(1e-3 if k < n else later)
+            _spin(1e-3 if k < n else later)
             ticks.append(guard.tick())
         assert guard.reference is not None and guard.limit == pytest.approx(3 * guard.reference)
         assert ticks[-1] is trips and not any(ticks[:n + 1])
@@ -303,7 +325,7 @@ def test_pace_guard_window_sees_a_crawl_the_mean_still_hides(monkeypatch):
     from traj_gen.optimize import ladder
 
     clock = [0.0]
-    monkeypatch.setattr(ladder.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(ladder.time, "thread_time", lambda: clock[0])
 
     def slow_iteration_that_trips(window):
         guard = ladder._PaceGuard(0.45, 0.1, "stage 2", grace=0.0, window=window)

@@ -19,7 +19,8 @@ import numpy as np
 MAX_HEALTHY_FACTORIZATIONS = 2
 SHORT_STEP = 1e-2
 
-PROFILE_KEYS = ("ms_per_iteration", "ms_per_iteration_p90", "factorizations_per_iteration",
+PROFILE_KEYS = ("ms_per_iteration", "ms_per_iteration_p90", "cpu_ms_per_iteration",
+                "factorizations_per_iteration",
                 "regularized_share", "max_lg_rg", "max_lg_mu", "median_alpha_pr",
                 "degenerate_share", "degenerate_time_share", "max_pivtol")
 
@@ -38,6 +39,7 @@ def summarize(traces: Iterable[dict[str, list[float]]]) -> dict[str, float]:
     rg = np.asarray(cols.get("regularization", []), dtype=float)
     mu = np.asarray(cols.get("mu", []), dtype=float)
     alpha = np.asarray(cols.get("alpha_pr", []), dtype=float)
+    cpu = np.asarray(cols.get("cpu_time", []), dtype=float)
     fact = np.asarray(cols.get("factorizations", []), dtype=float)
     pivtol = np.asarray(cols.get("pivtol", []), dtype=float)
     degenerate = np.zeros(t.size, dtype=bool)
@@ -49,6 +51,9 @@ def summarize(traces: Iterable[dict[str, list[float]]]) -> dict[str, float]:
     profile = {
         "ms_per_iteration": 1e3 * float(np.median(t)),
         "ms_per_iteration_p90": 1e3 * float(np.percentile(t, 90)),
+        # the solving thread's CPU time: what the pace guard judges (ladder.py)
+        "cpu_ms_per_iteration": 1e3 * float(np.nanmedian(cpu)) if np.isfinite(cpu).any()
+        else math.nan,
         "factorizations_per_iteration": _mean(fact),
         "regularized_share": float(np.mean(rg > 0)) if rg.size else math.nan,
         "max_lg_rg": _lg_max(rg),  # None: never regularized

@@ -42,6 +42,12 @@ options has no previous stage to compare with: its own first 10 iterations are t
 reference (``slow_start_factor``, ``slow_start_grace``; its pace is its mean). Measured on
 the biped's stage 0 at N = 100: iterations of 0.23-0.29 s for the first 40, then 1.3-1.8 s
 once the adaptive barrier update went degenerate (../shared/notes/solver-speed.md).
+Every pace and grace is the CPU time of the solving thread (time.thread_time; Ipopt and MUMPS
+run in it): what the iterations cost, not the machine's load. Judged on wall time, the same
+seed took other paths on a busier machine (the 2 m/s steady state's seed 1: J 10.13 one day,
+14.39 the next; the 45 deg turn's seed 1 solved, then failed; bench/findings.md, fifteenth
+session). Beside two CPU-bound jobs, the monopod's wall time per iteration rose 1.4-2.0x and
+its CPU time 0.93-1.24x (sixteenth session).
 
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
@@ -262,7 +268,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
     stop = should_stop or (lambda: False)
 
     pace: _PaceGuard | None = None  # the guard of the solve running now, if any
-    earlier: list[float] = []  # s per iteration of every solve so far (the guard's reference)
+    earlier: list[float] = []  # CPU s per iteration of every solve so far (the guard's
+    # reference)
     running: dict[str, Any] = {}  # the stage now solving, its start and iterations so far
 
     def callback(_it: int, _obj: float, inf: float) -> bool:
@@ -359,7 +366,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 break
         stats.append(s)
         for r in results:  # iteration 0's time is the setup before it
-            earlier.extend(t for t in (r.trace or {}).get("time", [])[1:] if math.isfinite(t))
+            earlier.extend(t for t in (r.trace or {}).get("cpu_time", [])[1:]
+                           if math.isfinite(t))
         if progress is not None:
             progress(s)
         if not s.success:
@@ -411,7 +419,7 @@ class _PaceGuard:
         and the stage took 87 s (bench/findings.md, twelfth session)."""
         if cfg.slow_warm_factor is None or previous.iterations <= 0:
             return None
-        median_ms = (previous.profile or {}).get("ms_per_iteration")
+        median_ms = (previous.profile or {}).get("cpu_ms_per_iteration")
         if earlier:
             reference, where = float(np.median(earlier)), "the earlier stages"
         elif median_ms:
@@ -431,7 +439,7 @@ class _PaceGuard:
 
     def tick(self) -> bool:
         """Called once per iteration (the first call is iteration 0); True stops the solve."""
-        now = time.monotonic()
+        now = time.thread_time()
         if self.first is None:
             self.first = now
         else:
@@ -454,11 +462,11 @@ class _PaceGuard:
 
     def describe(self) -> str:
         if self.factor is not None:
-            return (f"solve slowed to {self.tripped:.3g} s per iteration (limit "
+            return (f"solve slowed to {self.tripped:.3g} CPU s per iteration (limit "
                     f"{self.limit:.3g} s: {self.factor:g}x its first {self.MIN_ITERATIONS} "
                     f"iterations, {self.reference:.3g} s)")
         pace = f"the median of its last {self.window}" if self.window else "its mean"
-        return (f"{self.label} slowed to {self.tripped:.3g} s per iteration ({pace}; limit "
+        return (f"{self.label} slowed to {self.tripped:.3g} CPU s per iteration ({pace}; limit "
                 f"{self.limit:.3g} s; {self.reference_from}: {self.reference:.3g} s)")
 
 

@@ -54,11 +54,13 @@ def map_ipopt_status(raw: str) -> str:
 
 
 # What an iteration trace holds (SolveResult.trace): the wall time of each iteration (s),
-# the barrier parameter, the Hessian regularization delta_w Ipopt had to add (0 when the
-# inertia was right at once), the primal and dual step sizes, the infeasibilities and the
-# number of KKT factorizations (each inertia correction costs one more).
-TRACE_KEYS = ("time", "mu", "regularization", "alpha_pr", "alpha_du", "inf_pr", "inf_du",
-              "factorizations", "pivtol")
+# the CPU time the solving thread spent on it (s: the machine's load does not inflate it, so
+# the ladder's pace guard judges this one), the barrier parameter, the Hessian
+# regularization delta_w Ipopt had to add (0 when the inertia was right at once), the primal
+# and dual step sizes, the infeasibilities and the number of KKT factorizations (each
+# inertia correction costs one more).
+TRACE_KEYS = ("time", "cpu_time", "mu", "regularization", "alpha_pr", "alpha_du", "inf_pr",
+              "inf_du", "factorizations", "pivtol")
 
 IterationCallback = Callable[[int, float, float], "bool | None"]
 

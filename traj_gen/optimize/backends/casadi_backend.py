@@ -53,7 +53,8 @@ _EVAL_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "nlp_g
 
 class _IterationHook(ca.Callback):
     """Forwards Ipopt's per-iteration callback to a Python function (obj, inf_pr), and
-    stamps the wall time of every iteration (the iteration trace).
+    stamps the wall time and the thread's CPU time of every iteration (the iteration trace;
+    Ipopt and MUMPS run in the calling thread).
 
     Installed only into solvers built for options that carry an ``iteration_callback`` or
     ask for a trace; the target function and the bounds it measures against are swapped in
@@ -68,6 +69,7 @@ class _IterationHook(ca.Callback):
         self.ubg = np.zeros(ng)
         self.count = 0
         self.stamps: list[float] = []
+        self.cpu_stamps: list[float] = []
         self.construct("iteration_hook", {})
 
     def get_n_in(self) -> int:
@@ -87,6 +89,7 @@ class _IterationHook(ca.Callback):
 
     def eval(self, arg: list) -> list:
         self.stamps.append(time.perf_counter())
+        self.cpu_stamps.append(time.thread_time())
         if self.target is None:
             return [0]
         g = np.asarray(arg[2]).ravel()
@@ -195,9 +198,9 @@ class CasadiBackend:
         if hook and self._hook is not None:
             self._hook.target, self._hook.sense = options.iteration_callback, nlp.sense
             self._hook.lbg, self._hook.ubg, self._hook.count = lbg, ubg, 0
-            self._hook.stamps = []
+            self._hook.stamps, self._hook.cpu_stamps = [], []
 
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         with Stopwatch() as sw:
             try:
                 sol = solver(**args)
@@ -219,8 +222,10 @@ class CasadiBackend:
             factorizations = factorizations_per_iteration(text)
             pivtol = pivot_tolerance_per_iteration(text)
             Path(timing_file).unlink(missing_ok=True)
-        trace = (_trace(stats, self._hook.stamps if self._hook is not None else [], start,
-                        factorizations, pivtol) if options.trace_iterations else {})
+        stamper = self._hook
+        trace = (_trace(stats, (stamper.stamps, stamper.cpu_stamps) if stamper is not None
+                        else ([], []), (start, cpu_start), factorizations, pivtol)
+                 if options.trace_iterations else {})
 
         if sol is not None:
             x = np.asarray(sol["x"]).ravel()
@@ -249,15 +254,21 @@ class CasadiBackend:
             timing=timing.timing if timing is not None else {}, trace=trace)
 
 
-def _trace(stats: dict[str, Any], stamps: list[float], start: float,
-           factorizations: list[int], pivtol: list[float]) -> dict[str, list[float]]:
+def _trace(stats: dict[str, Any], stamps: tuple[list[float], list[float]],
+           start: tuple[float, float], factorizations: list[int],
+           pivtol: list[float]) -> dict[str, list[float]]:
     """The iteration trace (base.TRACE_KEYS) from CasADi's per-iteration record, the hook's
-    time stamps (one per iteration, iteration 0 included) and the journal's factorization
-    counts and pivot tolerances. Iteration 0 has no step: its time is the setup before it."""
+    (wall, CPU) time stamps (one per iteration, iteration 0 included) and the journal's
+    factorization counts and pivot tolerances. Iteration 0 has no step: its time is the
+    setup before it."""
     its = stats.get("iterations") or {}
     n = len(its.get("mu", []))
-    times = [b - a for a, b in zip([start, *stamps], stamps, strict=False)]
-    columns = {"time": times, "mu": its.get("mu", []),
+
+    def steps(marks: list[float], t0: float) -> list[float]:
+        return [b - a for a, b in zip([t0, *marks], marks, strict=False)]
+
+    columns = {"time": steps(stamps[0], start[0]), "cpu_time": steps(stamps[1], start[1]),
+               "mu": its.get("mu", []),
                "regularization": its.get("regularization_size", []),
                "alpha_pr": its.get("alpha_pr", []), "alpha_du": its.get("alpha_du", []),
                "inf_pr": its.get("inf_pr", []), "inf_du": its.get("inf_du", []),
