@@ -124,6 +124,10 @@ seeding:
                              # below measured it to pay
 verify:                      # tolerances of optimize/verify.py
   dynamics: 1.0e-4           # BW (BW*m for rotational rows)
+  momentum: 0.1              # BW*hM per node: the limit of the reported momentum balance (a
+                             # measure of the mesh, not a check: N = 8-24 has 1-4). Full-size
+                             # runs <= 0.05; biped right 90 seed 2 0.78 (4 % of its impulse
+                             # from the quadrature), left 30 seed 2 0.27 (optimize/verify.py)
   collocation: 1.0e-5
   compl_rtol: 1.0e-3
   compl_atol: 1.0e-5           # N*m: a 1e-8 m gap error times 10 BW

@@ -34,6 +34,8 @@ def test_committed_trajectory_passes_the_verifier(path: Path):
                                mu=req["mu"], eps=req["final_eps"], horizon=req["horizon"],
                                coordinate_bounds=req.get("coordinate_bounds"))
     assert report["passed"], report.get("failed")
+    # Full size: the mesh carries the momentum between the collocation points (verify.py).
+    assert report["momentum_balance"]["within"], report["momentum_balance"]
     assert traj.n_nodes == req["nodes"]
 
 
@@ -129,9 +131,9 @@ def test_turn_durations_respect_the_friction_limit():
         for traj in solved:
             b = friction_budget(traj.node_times, traj.grf, traj.request["mu"], weight)
             # Apex to turned apex: the centre of mass ends with the vertical momentum it
-            # started with, but the collocated dynamics keep that momentum only to quadrature
-            # accuracy (steps up to 2 T / N, impacts): left 30 seed 2 is 0.28 % off m g T.
-            assert b.vertical_impulse == pytest.approx(weight * b.duration, rel=5e-3)
+            # started with. (Left 30 seed 2 was 0.28 % off, from the quadrature at its
+            # impacts; the verifier's momentum balance now refuses it.)
+            assert b.vertical_impulse == pytest.approx(weight * b.duration, rel=1e-3)
             assert b.utilization <= 1 + 1e-4, folder.name
             assert b.duration >= b.min_duration * (1 - 1e-4), folder.name
             minima.append(b.min_duration)

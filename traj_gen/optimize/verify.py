@@ -21,6 +21,14 @@ Checks (units; tolerances from config/solver.yaml ``verify``, defaults below):
                    ``hip_limit_reference``: it was solved under a different (3.40))
     min_foot_impulse  the problem's impulse floors (impulse.py), when it has any:
                    share - sum_W lambda_z h / (m g T) <= tol            [-]
+Reported beside the checks, not one of them (``report["momentum_balance"]``):
+    momentum_balance  per node, |change of linear momentum - impulse of the ground forces
+                   and gravity| / (BW hM), hM = the mean step, against ``momentum`` [-]
+It measures the mesh, not whether the posed problem was solved: the dynamics hold at the
+collocation points, and the motion between them carries the momentum only to quadrature
+accuracy. Verified solutions have 1-4 on the tests' meshes (N = 8-24) and <= 0.05 at the
+thesis's N = 100, where a turn above the limit took its momentum from the quadrature
+(docs/results: the committed full-size trajectories must be within it).
 Products are compared with ``eps * (1 + compl_rtol) + compl_atol`` (the solver's own
 tolerance means a product can exceed eps by ~1e-6 relative).
 """
@@ -54,6 +62,10 @@ class VerifyTolerances:
     cone: float = 1e-5  # BW
     direction: float = 1e-4  # BW*m/s (cone: friction opposite the slip)
     foot_height: float = 1e-6  # m
+    # The momentum balance's limit (reported, not a check: module docstring). Biped N = 100,
+    # right 90 deg seed 2 (rejected, bench/results): 0.78, its impulse 4 % short of its
+    # momentum change; left 30 seed 2: 0.27; every other full-size run <= 0.05.
+    momentum: float = 0.1  # BW * hM per node
     motor: float = 1e-6  # dimensionless
     bounds: float = 1e-6  # SI
     impulse: float = 1e-6  # share of m g T (the solver's 1e-6 row tolerance / N is below it)
@@ -110,6 +122,13 @@ def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: floa
                                  traj.grf[n].reshape(-1)), dtype=float)
         worst = max(worst, float(np.max(np.abs(res))) / bw)
     _check(report, "dynamics", worst, tol.dynamics, units="BW")
+    balance = momentum_balance(traj, robot)
+    if balance is not None:
+        worst_balance = float(np.max(np.abs(balance)))
+        report["momentum_balance"] = {
+            "max": worst_balance, "limit": float(tol.momentum),
+            "within": bool(worst_balance <= tol.momentum), "units": "BW*hM",
+            "worst_node": int(np.argmax(np.abs(balance).max(axis=1)))}
 
     # --- collocation (3.27)-(3.28) and time grid (3.32)
     h = np.diff(traj.node_times)
@@ -203,6 +222,23 @@ def verify_trajectory(traj: Trajectory, robot: Robot, *, friction: str, mu: floa
     return report
 
 
+def momentum_balance(traj: Trajectory, robot: Robot) -> np.ndarray | None:
+    """Per node (N, 3): the change of the robot's linear momentum over the node minus the
+    impulse of its ground forces and gravity, in BW times the mean step. The linear momentum
+    is M(q) dq's rows of the base's x, y, z (every link hangs off the base's position, so
+    those rows of dT/d(dq) sum m_i v_i). None for a robot without x, y, z coordinates."""
+    if not {"x", "y", "z"} <= set(traj.coordinates):
+        return None
+    rows = [traj.coordinates.index(c) for c in ("x", "y", "z")]
+    starts = traj.node_start_samples  # node n runs from sample starts[n] to starts[n + 1]
+    p = np.array([(robot.mass_matrix(traj.q[k]) @ traj.dq[k])[rows] for k in starts])
+    h = np.diff(traj.node_times)
+    weight = robot.total_mass * robot.g
+    impulse = traj.grf.sum(axis=1) * h[:, None]
+    impulse[:, 2] -= weight * h
+    return (np.diff(p, axis=0) - impulse) / (weight * float(np.mean(h)))
+
+
 def format_report(report: dict[str, Any]) -> str:
     """Human-readable table of a verification report."""
     lines = [f"verification (eps = {report['eps']:g}, {report['friction']}, mu = "
@@ -211,4 +247,10 @@ def format_report(report: dict[str, Any]) -> str:
         mark = "ok  " if c["passed"] else "FAIL"
         unit = c.get("units", "")
         lines.append(f"  {mark} {name:<26s} max {c['max']:10.3e}  tol {c['tol']:9.2e} {unit}")
+    balance = report.get("momentum_balance")
+    if balance is not None:  # a measure of the mesh, not a check (module docstring)
+        mark = "info" if balance["within"] else "HIGH"
+        lines.append(f"  {mark} {'momentum_balance':<26s} max {balance['max']:10.3e}  limit "
+                     f"{balance['limit']:7.2e} {balance['units']} (node "
+                     f"{balance['worst_node']})")
     return "\n".join(lines)

@@ -200,8 +200,9 @@ class CasadiBackend:
             self._hook.lbg, self._hook.ubg, self._hook.count = lbg, ubg, 0
             self._hook.stamps, self._hook.cpu_stamps = [], []
 
-        start, cpu_start = time.perf_counter(), time.thread_time()
         with Stopwatch() as sw:
+            # inside the stopwatch: the iteration times never add up to more than it
+            start, cpu_start = time.perf_counter(), time.thread_time()
             try:
                 sol = solver(**args)
                 raw = str(solver.stats().get("return_status", "unknown"))
