@@ -64,7 +64,8 @@ def _stage_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-PROFILE_COLUMNS = ("ms_per_iteration", "factorizations_per_iteration", "regularized_share",
+PROFILE_COLUMNS = ("ms_per_iteration", "cpu_ms_per_iteration", "factorizations_per_iteration",
+                   "regularized_share",
                    "max_lg_rg", "max_lg_mu", "median_alpha_pr", "degenerate_share",
                    "degenerate_time_share")
 
@@ -646,7 +647,8 @@ def _render_iteration_profile(summ: dict[str, Any]) -> list[str]:
     """Where the iterations went, per case, settings and stage."""
     L = ["## Where the iterations went", "",
          "Per stage, medians over seeds of the iteration traces (StageStats.profile, "
-         "traj_gen/optimize/iteration_profile.py): ms per iteration (median iteration), KKT "
+         "traj_gen/optimize/iteration_profile.py): ms per iteration (median iteration; wall "
+         "time, and the solving thread's CPU time, which the pace guard judges), KKT "
          "factorizations per iteration (1 = the inertia was right at once; each correction "
          "adds one), share of iterations whose Hessian was regularized, the largest lg(rg) "
          "and lg(mu), the median primal step, and the share of iterations (and of the "
@@ -659,6 +661,7 @@ def _render_iteration_profile(summ: dict[str, Any]) -> list[str]:
                 rows.append([case, label, str(p["index"]), _f(p["eps"], ".0e"),
                              str(p["objective_name"]), _f(p["iterations_median"], ".0f"),
                              _f(p["wall_median_s"]), _f(p["ms_per_iteration"], ".0f"),
+                             _f(p.get("cpu_ms_per_iteration"), ".0f"),
                              _f(p["factorizations_per_iteration"], ".2f"),
                              _f(None if p["regularized_share"] is None
                                 else 100 * p["regularized_share"], ".0f"),
@@ -671,8 +674,8 @@ def _render_iteration_profile(summ: dict[str, Any]) -> list[str]:
     if not rows:
         return [*L, "No iteration traces in this run.", ""]
     return L + _table(["case", "settings", "stage", "eps", "objective", "iterations", "wall s",
-                       "ms/iter", "fact./iter", "regularized %", "max lg(rg)", "max lg(mu)",
-                       "median step", "degenerate %", "degenerate time %"], rows)
+                       "ms/iter", "CPU ms/iter", "fact./iter", "regularized %", "max lg(rg)",
+                       "max lg(mu)", "median step", "degenerate %", "degenerate time %"], rows)
 
 
 def write_markdown(result: dict[str, Any], path: str | Path,
