@@ -409,6 +409,7 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
           f"- load average at start {mach.get('loadavg_start')}, at end "
           f"{mach.get('loadavg_end')} (the machine is shared: a load above 1 before a job "
           "means it shared the cores; every job records its own load before/after)",
+          _reference_line(mach),
           "- threads: " + ", ".join(f"{k}={v}" for k, v in mach["env"].items()),
           "- packages: " + ", ".join(f"{k} {v}" for k, v in mach["packages"].items() if v), ""]
 
@@ -676,6 +677,21 @@ def _render_iteration_profile(summ: dict[str, Any]) -> list[str]:
     return L + _table(["case", "settings", "stage", "eps", "objective", "iterations", "wall s",
                        "ms/iter", "CPU ms/iter", "fact./iter", "regularized %", "max lg(rg)",
                        "max lg(mu)", "median step", "degenerate %", "degenerate time %"], rows)
+
+
+def _reference_line(mach: dict[str, Any]) -> str:
+    """The host's speed on bench/calibration.py's fixed NLP, at the start and the end."""
+    def one(ref: dict[str, Any] | None) -> str:
+        if not ref:
+            return "not measured"
+        if "error" in ref:
+            return f"failed ({ref['error']})"
+        return (f"{1e3 * ref['median_wall_s']:.0f} ms wall, {1e3 * ref['median_cpu_s']:.0f} ms "
+                f"CPU")
+    return ("- the host's speed, a fixed NLP that does not depend on traj_gen "
+            "(bench/calibration.py, median of 8 solves): "
+            f"{one(mach.get('reference_start'))} at the start, "
+            f"{one(mach.get('reference_end'))} at the end")
 
 
 def write_markdown(result: dict[str, Any], path: str | Path,

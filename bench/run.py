@@ -43,6 +43,7 @@ ROOT = BENCH.parent
 sys.path.insert(0, str(BENCH))
 sys.path.insert(0, str(ROOT))
 
+import calibration  # noqa: E402  (bench/calibration.py)
 import report  # noqa: E402  (bench/report.py)
 import samples  # noqa: E402  (bench/samples.py)
 
@@ -96,7 +97,16 @@ def machine_info() -> dict[str, Any]:
     return {"nproc": os.cpu_count(), "cpu_model": cpu, "mem_gib": mem,
             "python": platform.python_version(), "platform": platform.platform(),
             "packages": versions, "loadavg_start": _loadavg(),
+            "reference_start": _reference(),
             "env": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}}
+
+
+def _reference() -> dict[str, Any] | None:
+    """The host's speed on a fixed NLP (bench/calibration.py); None if it cannot run."""
+    try:
+        return calibration.reference_solve()
+    except Exception as exc:  # the benchmark goes on without it, and says why
+        return {"error": f"{type(exc).__name__}: {exc}"}
 
 
 def _loadavg() -> list[float] | None:
@@ -524,6 +534,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     runs = read_jsonl(jsonl)
     meta["machine"]["loadavg_end"] = _loadavg()
+    meta["machine"]["reference_end"] = _reference()
     meta["commits_in_runs"] = sorted({r.get("commit") or "?" for r in runs})
     meta["harness_wall_s"] = time.monotonic() - t_start
     result = clean({"meta": meta, "runs": runs, "summary": report.summarize(runs, meta)})

@@ -31,6 +31,9 @@ def test_bench_quick_writes_json_and_markdown(tmp_path: Path) -> None:
     result = json.loads(json_path.read_text())
     assert (out / f"{json_path.stem}.jsonl").is_file()  # the resumable log
     assert result["meta"]["mode"] == "quick" and result["meta"]["machine"]["nproc"] >= 1
+    for when in ("reference_start", "reference_end"):  # the host's speed on a fixed NLP
+        ref = result["meta"]["machine"][when]
+        assert ref["status"] == "Solve_Succeeded" and 0 < ref["median_cpu_s"] < 60, ref
     quick = yaml.safe_load((ROOT / "bench" / "cases.yaml").read_text())["quick"]
     expected = {c["name"] for c in quick["cases"]}
     cases = result["summary"]["cases"]

@@ -47,7 +47,7 @@ run in it): what the iterations cost, not the machine's load. Judged on wall tim
 seed took other paths on a busier machine (the 2 m/s steady state's seed 1: J 10.13 one day,
 14.39 the next; the 45 deg turn's seed 1 solved, then failed; bench/findings.md, fifteenth
 session). Beside two CPU-bound jobs, the monopod's wall time per iteration rose 1.4-2.0x and
-its CPU time 0.93-1.24x (sixteenth session).
+its CPU time 0.94-1.24x (sixteenth session).
 
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
