@@ -381,7 +381,9 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
 
 class _PaceGuard:
     """Trips when the attempt's pace, after at least MIN_ITERATIONS and ``grace`` s, exceeds
-    ``limit`` s per iteration. The pace is the median of the last ``window`` iterations, or
+    ``limit`` s per iteration, all in the solving thread's CPU time (module docstring: the
+    load of the machine must not choose the path). The pace is the median of the last
+    ``window`` iterations, or
     with ``window`` None the mean since the first. The grace keeps a short window from
     tripping on the monopod's slow stretches: a warm torque stage there had 10x slower
     iterations for a while and still converged (a 5-iteration window without a grace tripped
@@ -401,7 +403,7 @@ class _PaceGuard:
         self.first: float | None = None
         self.last = 0.0
         self.count = 0
-        self.tripped: float | None = None  # the s per iteration that tripped it
+        self.tripped: float | None = None  # the CPU s per iteration that tripped it
 
     @classmethod
     def after(cls, previous: StageStats, cfg: LadderConfig,
@@ -409,14 +411,15 @@ class _PaceGuard:
               label: str = "warm solve") -> _PaceGuard | None:
         """The guard for a warm solve following ``previous`` (None: off, or no reference).
 
-        The reference is the median s/iteration over every iteration of the earlier stages
-        (``earlier``, from the iteration traces), else the previous stage's median where its
-        profile has one, else its mean. A stage that was itself slowed by a crawl would
-        otherwise set a limit that lets the next one crawl unchecked: biped N = 100, seed 0,
-        stage 5's mean was 2.1 s/iteration and its median 0.33 s; the 90 deg turn's stage 4
-        crawled in its cold retry (361 iterations in 1459 s), and its median then let stage
-        5's warm solve run at 4.6 s per iteration; with this reference that solve tripped
-        and the stage took 87 s (bench/findings.md, twelfth session)."""
+        The reference is the median CPU s/iteration over every iteration of the earlier
+        stages (``earlier``, from the iteration traces), else the previous stage's median
+        where its profile has one, else its mean wall time per iteration (no trace). A
+        stage that was itself slowed by a crawl would otherwise set a limit that lets the
+        next one crawl unchecked: biped N = 100, seed 0, stage 5's mean was 2.1 s/iteration
+        and its median 0.33 s; the 90 deg turn's stage 4 crawled in its cold retry (361
+        iterations in 1459 s), and its median then let stage 5's warm solve run at 4.6 s per
+        iteration; with this reference that solve tripped and the stage took 87 s
+        (bench/findings.md, twelfth session)."""
         if cfg.slow_warm_factor is None or previous.iterations <= 0:
             return None
         median_ms = (previous.profile or {}).get("cpu_ms_per_iteration")
