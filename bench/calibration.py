@@ -6,7 +6,7 @@ traj_gen's code, timed at the start and the end of each run, tells a slower host
 slower commit. The NLP: a 100 x 100 grid, a nonlinear Poisson equation as the constraints
 and a tracking objective; Ipopt + MUMPS from the casadi wheel, as the planner uses them, with
 a KKT system whose fill comes from a 2D mesh, as ours does from the node chain and the
-coupled coordinates. It takes 3 iterations; the median of 8 solves is about 0.24 s.
+coupled coordinates. It takes 3 iterations; the median of 8 solves took 0.24-0.29 s on 12-20.
 """
 
 from __future__ import annotations

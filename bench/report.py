@@ -65,9 +65,8 @@ def _stage_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 PROFILE_COLUMNS = ("ms_per_iteration", "cpu_ms_per_iteration", "factorizations_per_iteration",
-                   "regularized_share",
-                   "max_lg_rg", "max_lg_mu", "median_alpha_pr", "degenerate_share",
-                   "degenerate_time_share")
+                   "regularized_share", "max_lg_rg", "max_lg_mu", "median_alpha_pr",
+                   "degenerate_share", "degenerate_time_share")
 
 
 def _profile_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -132,7 +132,7 @@ def test_turn_durations_respect_the_friction_limit():
             b = friction_budget(traj.node_times, traj.grf, traj.request["mu"], weight)
             # Apex to turned apex: the centre of mass ends with the vertical momentum it
             # started with. (Left 30 seed 2 was 0.28 % off, from the quadrature at its
-            # impacts; the verifier's momentum balance now refuses it.)
+            # impacts; its momentum balance, 0.27, is over the limit held above.)
             assert b.vertical_impulse == pytest.approx(weight * b.duration, rel=1e-3)
             assert b.utilization <= 1 + 1e-4, folder.name
             assert b.duration >= b.min_duration * (1 - 1e-4), folder.name

@@ -20,9 +20,8 @@ MAX_HEALTHY_FACTORIZATIONS = 2
 SHORT_STEP = 1e-2
 
 PROFILE_KEYS = ("ms_per_iteration", "ms_per_iteration_p90", "cpu_ms_per_iteration",
-                "factorizations_per_iteration",
-                "regularized_share", "max_lg_rg", "max_lg_mu", "median_alpha_pr",
-                "degenerate_share", "degenerate_time_share", "max_pivtol")
+                "factorizations_per_iteration", "regularized_share", "max_lg_rg", "max_lg_mu",
+                "median_alpha_pr", "degenerate_share", "degenerate_time_share", "max_pivtol")
 
 
 def summarize(traces: Iterable[dict[str, list[float]]]) -> dict[str, float]:

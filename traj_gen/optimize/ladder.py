@@ -268,8 +268,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
     stop = should_stop or (lambda: False)
 
     pace: _PaceGuard | None = None  # the guard of the solve running now, if any
-    earlier: list[float] = []  # CPU s per iteration of every solve so far (the guard's
-    # reference)
+    earlier: list[float] = []  # CPU s/iteration of every solve so far: the guard's reference
     running: dict[str, Any] = {}  # the stage now solving, its start and iterations so far
 
     def callback(_it: int, _obj: float, inf: float) -> bool:
@@ -383,11 +382,10 @@ class _PaceGuard:
     """Trips when the attempt's pace, after at least MIN_ITERATIONS and ``grace`` s, exceeds
     ``limit`` s per iteration, all in the solving thread's CPU time (module docstring: the
     load of the machine must not choose the path). The pace is the median of the last
-    ``window`` iterations, or
-    with ``window`` None the mean since the first. The grace keeps a short window from
-    tripping on the monopod's slow stretches: a warm torque stage there had 10x slower
-    iterations for a while and still converged (a 5-iteration window without a grace tripped
-    there, and the cold retry then hit max_iter)."""
+    ``window`` iterations, or with ``window`` None the mean since the first. The grace keeps
+    a short window from tripping on the monopod's slow stretches: a warm torque stage there
+    had 10x slower iterations for a while and still converged (a 5-iteration window without
+    a grace tripped there, and the cold retry then hit max_iter)."""
 
     MIN_ITERATIONS = 10
 
