@@ -171,6 +171,42 @@ def test_failed_seeds_are_kept_and_none_is_the_optimum(tmp_path):
     assert index["optimum_file"] is None
 
 
+def test_resume_keeps_a_recorded_failure_and_retries_a_time_limit(tmp_path):
+    # Real failures at a time limit (the ladder passed it before its first stage) are retried:
+    # they depend on the limit and the machine. The same record marked as the solver's own
+    # failure (max_iter) is kept as tried, unless retry_failed.
+    out = tmp_path / "monopod_hop"
+    exp = monopod_experiment(time_limit=1e-3)
+    run_experiment(exp, out, seeds=[0], workers=1, **TINY)
+    again = run_experiment(exp, out, seeds=[0], workers=1, resume=True, **TINY)
+    (rec,) = again["seeds"]
+    assert not rec["success"] and not rec.get("resumed")  # solved again
+    on_disk = json.loads((out / "results.json").read_text())
+    on_disk["seeds"][0]["stages"][-1]["status"] = "max_iter"
+    on_disk["seeds"][0]["message"] = "stage 0 ended 'max_iter'"
+    (out / "results.json").write_text(json.dumps(on_disk))
+    kept = run_experiment(exp, out, seeds=[0, 1], workers=1, resume=True, **TINY)
+    by_seed = {r["seed"]: r for r in kept["seeds"]}
+    assert by_seed[0].get("resumed") and by_seed[0]["message"] == "stage 0 ended 'max_iter'"
+    assert kept["seed_count"] == 2 and not by_seed[1].get("resumed")  # seed 1: solved now
+    retried = run_experiment(exp, out, seeds=[0], workers=1, resume=True, retry_failed=True,
+                             **TINY)
+    assert not retried["seeds"][0].get("resumed")
+    assert "no seed succeeded" in retried["seeds"][0]["message"]
+
+
+def test_a_recorded_failure_of_another_problem_is_not_kept(tmp_path):
+    out = tmp_path / "monopod_hop"
+    exp = monopod_experiment(time_limit=1e-3)
+    run_experiment(exp, out, seeds=[0], workers=1, **TINY)
+    on_disk = json.loads((out / "results.json").read_text())
+    on_disk["seeds"][0]["stages"][-1]["status"] = "max_iter"
+    (out / "results.json").write_text(json.dumps(on_disk))
+    other = run_experiment(exp, out, seeds=[0], workers=1, resume=True,
+                           nodes=TINY["nodes"] + 2, final_eps=TINY["final_eps"])
+    assert not other["seeds"][0].get("resumed")
+
+
 # ----- biped experiments, from the session's solves ------------------------------------
 
 @pytest.fixture(scope="module")

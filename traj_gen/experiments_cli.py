@@ -51,7 +51,10 @@ def add_run_subparser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--library", help="io Library folder: prerequisites are looked up there, "
                    "and every solution is recorded there")
     p.add_argument("--resume", action="store_true",
-                   help="read seeds already saved in OUT back instead of re-solving them")
+                   help="read seeds already saved in OUT back instead of re-solving them, "
+                   "and keep the seeds OUT records as failed (not at a time limit) as tried")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="with --resume: solve the seeds OUT records as failed again")
     p.add_argument("--no-progress", action="store_true", help="log lines, no progress bar")
     p.set_defaults(func=cmd_run)
     return p
@@ -119,8 +122,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     with open_client(args.scheduler, args.cluster, args.jobs, args.workers,
                      args.grid_config) as (client, label):
         summary = run_grid(experiments, args.out, client, resume=args.resume,
-                           library=args.library, progress=not args.no_progress,
-                           cluster_label=label)
+                           retry_failed=args.retry_failed, library=args.library,
+                           progress=not args.no_progress, cluster_label=label)
     ok = all(i["success_count"] > 0 for i in summary["experiments"].values())
     return EXIT_OK if ok else EXIT_FAILED
 

@@ -51,8 +51,10 @@ from traj_gen.runner import (
     attach_prerequisites,
     build_index,
     find_solved,
+    kept_failure_line,
     prerequisite_requests,
     record_from_file,
+    recorded_failures,
     request_key,
     same_problem,
     solve_seed_trajectory,
@@ -221,7 +223,8 @@ class _ExpState:
 
 
 def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: Any, *,
-             resume: bool = False, library: str | Path | None = None,
+             resume: bool = False, retry_failed: bool = False,
+             library: str | Path | None = None,
              log: Callable[[str], None] = print, progress: bool = True,
              poll_s: float = 0.5, cluster_label: str = "",
              out_dirs: dict[str, Path] | None = None) -> dict[str, Any]:
@@ -286,12 +289,18 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
         request = st.request
         critical = st.exp.name in picked_from
         seed_inputs[st.exp.name] = []
+        failures = (recorded_failures(st.out, request) if resume and ready and not retry_failed
+                    else {})
         for s in request.seeds:
             out_file = st.out / f"seed_{s}.npz"
             if resume and ready and _resumable(out_file, request):
                 st.records[s] = record_from_file(out_file, s)
                 log(f"{st.exp.name} seed {s}: resumed from {out_file}")
                 seed_inputs[st.exp.name].append(_resumed_result(st.records[s], out_file))
+                continue
+            if s in failures:
+                st.records[s] = failures[s]
+                log(f"{st.exp.name} {kept_failure_line(s, failures[s])}")
                 continue
             data = replace(request, seeds=[s], max_seed_attempts=1).to_dict()
             pending = [p for p in st.prereqs if p.traj is None]

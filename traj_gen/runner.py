@@ -389,6 +389,23 @@ def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
     return record
 
 
+def recorded_failures(out: Path, request: PlanRequest) -> dict[int, dict[str, Any]]:
+    """Seeds of ``request`` that failed on their own in an earlier run of the same problem
+    into ``out`` (its results.json), by seed. A resume keeps them as tried rather than
+    solving them again: a ladder takes the same path and fails the same way. Not kept: a
+    failure without a ladder (a lost task, a failed prerequisite) or one that hit a time
+    limit, which depends on the limit and the machine."""
+    try:
+        index = json.loads((out / "results.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    if index.get("request_key") != request_key(request):
+        return {}
+    return {int(r["seed"]): {**r, "resumed": True} for r in index.get("seeds", [])
+            if not r.get("success") and r.get("seed") in request.seeds and r.get("stages")
+            and all(st.get("status") != "time_limit" for st in r["stages"])}
+
+
 def record_from_file(path: Path, seed: int) -> dict[str, Any]:
     """A results.json record rebuilt from a saved seed file (resume after an interruption);
     the wall time is the planner's own ``elapsed_s`` stored in the file."""
@@ -407,9 +424,11 @@ def record_from_file(path: Path, seed: int) -> dict[str, Any]:
 def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int] | None = None,
                    nodes: int | None = None, final_eps: float | None = None,
                    workers: int | None = None, resolver: Resolver | None = None,
-                   resume: bool = False,
+                   resume: bool = False, retry_failed: bool = False,
                    log: Callable[[str], None] = print) -> dict[str, Any]:
-    """Run every seed of ``exp`` into ``out_dir``; return (and write) the results.json index."""
+    """Run every seed of ``exp`` into ``out_dir``; return (and write) the results.json index.
+    ``resume``: solved seeds are read back, and failures recorded there are kept
+    (recorded_failures) unless ``retry_failed``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     request = exp.request
@@ -453,6 +472,11 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
                 records.append(rec)
                 jobs.pop(s)
                 log(f"seed {s}: resumed from {out / f'seed_{s}.npz'}")
+        failures = {} if retry_failed else recorded_failures(out, request)
+        for s in [s for s in failures if s in jobs]:
+            records.append(failures[s])
+            jobs.pop(s)
+            log(kept_failure_line(s, failures[s]))
     if n_workers <= 1 or len(jobs) <= 1:
         for s, data in jobs.items():
             records.append(solve_seed(data, str(out / f"seed_{s}.npz")))
@@ -492,6 +516,13 @@ def same_problem(path: Path, request: PlanRequest) -> bool:
         return request_key(PlanRequest.from_dict(fields)) == request_key(request)
     except InvalidRequest:
         return False
+
+
+def kept_failure_line(seed: int, record: dict[str, Any]) -> str:
+    """The log line of a failure a resume keeps (recorded_failures)."""
+    reason = record.get("message") or f"failed checks {record.get('failed_checks')}"
+    return (f"seed {seed}: failed in an earlier run ({reason}); kept as tried, not solved "
+            "again (--retry-failed solves it again)")
 
 
 def _log_record(r: dict[str, Any], log: Callable[[str], None]) -> None:
