@@ -9,6 +9,7 @@ import os
 import numpy as np
 import pyomo.environ as pe
 import pytest
+import yaml
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -115,6 +116,11 @@ def test_stage_options_apply_per_kind_of_stage_and_last_to_the_final_stage() -> 
     assert cfg.options_for(Stage(0, 1e3, "initialize"), False, False)["tol"] == 1e-6
     with pytest.raises(ValueError, match=r"unknown stage kinds \['warm'\].*allowed"):
         LadderConfig.from_dict({"stage_options": {"warm": {}}})
+    # "{initialize: {hessian_approximation:limited-memory}}": YAML's key without a value
+    typo = yaml.safe_load("{initialize: {hessian_approximation:limited-memory}}")
+    with pytest.raises(ValueError, match=r"stage_options.initialize: Ipopt options without a "
+                       r"value \['hessian_approximation:limited-memory'\]"):
+        LadderConfig.from_dict({"stage_options": typo})
 
 
 def test_warm_multiplier_policy_has_a_final_entry_over_the_objectives() -> None:

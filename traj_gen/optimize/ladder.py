@@ -154,6 +154,17 @@ class LadderConfig:
             if kinds:
                 raise ValueError(f"ladder.{key}: unknown stage kinds {kinds}; allowed: "
                                  f"{list(allowed)}")
+        # Raw Ipopt options: one without a value is a typo (YAML reads "name:value" with no
+        # space as a key), which Ipopt would otherwise drop without a word.
+        groups = {"ipopt_extra": data.get("ipopt_extra"), "warm_extra": data.get("warm_extra"),
+                  **{f"{key}.{kind}": opts for key in ("stage_options", "fallback_options",
+                                                       "rescue_options")
+                     for kind, opts in (data.get(key) or {}).items()}}
+        for where, opts in groups.items():
+            empty = sorted(name for name, value in (opts or {}).items() if value is None)
+            if empty:
+                raise ValueError(f"ladder.{where}: Ipopt options without a value {empty} "
+                                 "(YAML needs a space after the colon: 'name: value')")
         return cls(**data)
 
     def wants_multipliers(self, stage: Stage, final: bool) -> bool:
