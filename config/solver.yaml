@@ -91,16 +91,6 @@ tasks:
         torque:              # solved in 619 s (1499 it, verified); with the adaptive update its
           mu_strategy: monotone  # stage 7 crawled and failed at max_iter (1772 s), as the line
                              # seed's stage 6 had (1446 s). bench/findings.md, fourteenth session
-  deceleration:
-    seeding:                 # from the apex's gait out to rest (optimize/seeding.py, ramp "out")
-      strategy: gait         # with L-BFGS, as the acceleration. N=100, seeds 0/1: stage 0 29/27
-      ladder:                # iterations (8/6 s) against the line's 158/869 (54/477 s); the
-        stage_options:       # ladder 1076/1409 against 1195/2014 iterations, J 2.69/5.47
-          initialize: {hessian_approximation: limited-memory}  # against 74.31/3.81, verified.
-                             # Its torque stages stay adaptive: warm monotone (the
-                             # acceleration's) took 1656/1439 iterations, J 8.24/15.71. N=24
-                             # to eps 1: 1135/579 against 688/1183. bench/findings.md,
-                             # seventeenth session
   turn:
     seeding:
       strategy: gait         # the apex's own gait, repeated and turned (optimize/seeding.py).
