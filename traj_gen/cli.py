@@ -17,6 +17,7 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
@@ -60,6 +61,10 @@ def build_parser() -> argparse.ArgumentParser:
                       "and turn is looked up and a solved steady-state gait is recorded "
                       "(default: %(default)s)")
     plan.add_argument("--out", help="write the Trajectory here (.npz)")
+    plan.add_argument("--checkpoint", metavar="FILE",
+                      help="save the ladder here after every solved stage, and go on from "
+                      "its last solved stage when FILE holds this problem (a stopped or "
+                      "killed plan); removed once the plan succeeds")
     plan.set_defaults(func=_cmd_plan)
     # The replay runner imports rclpy only when it runs, so `plan` works without ROS.
     from traj_gen.experiments_cli import (
@@ -138,10 +143,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(format_stage(s, time.monotonic() - t0), flush=True)
 
     try:
-        traj = plan(request, progress=progress, heartbeat=heartbeat_printer("running", say))
+        traj = plan(request, progress=progress, heartbeat=heartbeat_printer("running", say),
+                    checkpoint=args.checkpoint)
     except SolveFailed as exc:
         print(f"FAILED: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    used = traj.request.get("checkpoint") or {}
+    if used.get("resumed_after_stage") is not None:
+        print(f"went on from {args.checkpoint} after stage {used['resumed_after_stage']}")
+    elif used.get("ignored") not in (None, "none saved"):
+        print(f"{args.checkpoint} not used: {used['ignored']}")
     print(f"seed {traj.request.get('seed_used')} succeeded: duration {traj.duration:.4f} s, "
           f"total {time.monotonic() - t0:.1f} s" + (f"; {note}" if note else ""))
     print(format_problem_size(traj.problem_size))
@@ -149,6 +160,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.out:
         path = traj.save(args.out)
         print(f"saved {path}")
+    if args.checkpoint:
+        Path(args.checkpoint).unlink(missing_ok=True)
     return EXIT_OK
 
 

@@ -50,7 +50,9 @@ from traj_gen.runner import (
     Experiment,
     attach_prerequisites,
     build_index,
+    checkpoint_path,
     find_solved,
+    keep_result,
     kept_failure_line,
     prerequisite_requests,
     record_from_file,
@@ -130,9 +132,11 @@ class TaskResult:
 
 
 def seed_task(request_data: dict[str, Any], prerequisites: Sequence[TaskResult] = (),
-              sources: Sequence[str] = ()) -> TaskResult:
+              sources: Sequence[str] = (), checkpoint: str | None = None) -> TaskResult:
     """One seed's ladder; ``prerequisites`` (results of the graph's prerequisite nodes) give
-    the apex first. A failed prerequisite fails the seed at once, with its reason."""
+    the apex first. A failed prerequisite fails the seed at once, with its reason.
+    ``checkpoint``: the seed's stage checkpoint (runner.checkpoint_path), on a file system
+    the worker shares with the controller; a worker that cannot write it solves on."""
     request = PlanRequest.from_dict(request_data)
     failed = [(src, p) for src, p in zip(sources, prerequisites, strict=True) if not p.ok]
     if failed:
@@ -147,7 +151,7 @@ def seed_task(request_data: dict[str, Any], prerequisites: Sequence[TaskResult] 
         request = attach_prerequisites(request, [p.traj for p in prerequisites], sources)
         # Solved in this run, the gait has no file yet: the turn's gait seed takes it as is.
         gait = prerequisites[0].traj
-    record, traj = solve_seed_trajectory(request, gait)
+    record, traj = solve_seed_trajectory(request, gait, checkpoint)
     record["solved_on"] = where_solved()
     if traj is not None:
         traj.request["solved_on"] = record["solved_on"]
@@ -305,7 +309,7 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
             data = replace(request, seeds=[s], max_seed_attempts=1).to_dict()
             pending = [p for p in st.prereqs if p.traj is None]
             fut = client.submit(seed_task, data, [p.node for p in pending],
-                                [p.source for p in pending],
+                                [p.source for p in pending], str(checkpoint_path(out_file)),
                                 key=f"{st.exp.name}/seed-{s}-{run_id}", pure=False,
                                 priority=PRIORITY_PREREQUISITE if critical else 0)
             tasks[fut.key] = _Task(st.exp.name, s, out_file, fut, pending)
@@ -428,7 +432,7 @@ def _collect(t: _Task, st: _ExpState, lib: Any) -> dict[str, Any]:
         t.future.release()
     rec = dict(res.record)
     if res.traj is not None:
-        res.traj.save(t.out_file)  # Trajectory.save: temp file + rename
+        keep_result(res.traj, t.out_file)  # Trajectory.save: temp file + rename
         rec["file"] = t.out_file.name
         if lib is not None and res.traj.success:
             from traj_gen.io.library import trajectory_id

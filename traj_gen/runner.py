@@ -339,20 +339,36 @@ def attach_prerequisites(request: PlanRequest, trajs: Sequence[Any], sources: Se
 
 # ----- seeds --------------------------------------------------------------------------------
 
-def solve_seed_trajectory(request: PlanRequest,
-                          gait: Any | None = None) -> tuple[dict[str, Any], Any]:
+def checkpoint_path(out_file: str | Path) -> Path:
+    """Where the seed saved to ``out_file`` keeps its stage checkpoint while it solves
+    (optimize/checkpoint.py): ``seed_<k>.checkpoint``, not matched by ``seed_*.npz``."""
+    return Path(out_file).with_suffix(".checkpoint")
+
+
+def solve_seed_trajectory(request: PlanRequest, gait: Any | None = None,
+                          checkpoint: str | Path | None = None) -> tuple[dict[str, Any], Any]:
     """One seed's ladder (``request.seeds[0]``): its results.json record (``file`` not yet
     set) and its Trajectory (None when no trajectory came out). SolveFailed is a record.
-    ``gait``: the apex's gait Trajectory in memory (plan's ``gait``)."""
+    ``gait``: the apex's gait Trajectory in memory (plan's ``gait``). ``checkpoint``: plan's
+    stage checkpoint; the caller removes it once the trajectory is saved (keep_result)."""
     from traj_gen.errors import SolveFailed
+    from traj_gen.optimize.checkpoint import read_meta
     from traj_gen.optimize.planner import plan
 
     seed = request.seeds[0]
     t0 = time.monotonic()
     record: dict[str, Any] = {"seed": seed, "success": False, "file": None}
+    meta = read_meta(checkpoint) if checkpoint is not None and Path(checkpoint).is_file() \
+        else None
+    if meta is not None and meta.get("stages"):
+        last = meta["stages"][-1]
+        say(f"[seed {seed}] checkpoint {checkpoint}: stage {last['index']} (eps "
+            f"{last['eps']:g}) solved; the ladder goes on from it if it holds this problem "
+            "and these settings")
     try:
         traj = plan(request, progress=stage_printer(f"seed {seed}", t0, say),
-                    heartbeat=heartbeat_printer(f"seed {seed}", say), gait=gait)
+                    heartbeat=heartbeat_printer(f"seed {seed}", say), gait=gait,
+                    checkpoint=checkpoint)
     except SolveFailed as exc:
         record["wall_time_s"] = time.monotonic() - t0
         record["message"] = str(exc)
@@ -361,6 +377,9 @@ def solve_seed_trajectory(request: PlanRequest,
         record["failed_checks"] = [k for a in attempts for k in
                                    (a.verification or {}).get("failed", [])]
         return record, None
+    used = (traj.request or {}).get("checkpoint") or {}
+    if meta is not None and used.get("ignored"):
+        say(f"[seed {seed}] checkpoint not used: {used['ignored']}; solved from the start")
     record.update(success=traj.success, wall_time_s=time.monotonic() - t0,
                   objective=float(traj.stages[-1].objective), duration_s=traj.duration,
                   stages=[asdict(s) for s in traj.stages],
@@ -382,11 +401,18 @@ def coarse_summary(traj: Any) -> dict[str, Any] | None:
 
 def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
     """One seed's ladder, saved to ``out_file``. Returns its results.json record."""
-    record, traj = solve_seed_trajectory(PlanRequest.from_dict(request_data))
+    record, traj = solve_seed_trajectory(PlanRequest.from_dict(request_data),
+                                         checkpoint=checkpoint_path(out_file))
     if traj is not None:
-        traj.save(out_file)
+        keep_result(traj, out_file)
         record["file"] = Path(out_file).name
     return record
+
+
+def keep_result(traj: Any, out_file: str | Path) -> None:
+    """Save a seed's trajectory, then drop its stage checkpoint: the file now holds more."""
+    traj.save(out_file)
+    checkpoint_path(out_file).unlink(missing_ok=True)
 
 
 def recorded_failures(out: Path, request: PlanRequest) -> dict[int, dict[str, Any]]:

@@ -57,6 +57,11 @@ A J_initialize stage succeeds at any point with violation <= feasibility_tol, wh
 status: its objective is a constant, so a feasible point is an optimum (biped N = 50, hip
 limit as printed, seed 1: the cold retry of stage 0 ended Ipopt's 'error' at violation 9e-9).
 Everything else ("infeasible", "error", "time_limit", infeasible max_iter) fails the seed.
+
+Resume: after every solved stage ``on_state`` gets the ladder's LadderState (its stages so
+far, the warm start and T_max the next stage starts from); a run given that state back as
+``resume``, on a problem whose variables hold that stage's point, runs only the stages after
+it (the planner's stage checkpoints, optimize/checkpoint.py).
 """
 
 from __future__ import annotations
@@ -222,6 +227,19 @@ class Heartbeat:
 
 
 @dataclass
+class LadderState:
+    """Where a ladder stands after its last solved stage: what the next stage starts from,
+    besides the variables' values."""
+
+    stages: list[StageStats]
+    warm: WarmStart | None
+    t_max: float | None
+    fallbacks: int
+    # CPU s/iteration of every solve so far: the pace guard's reference
+    earlier: list[float] = field(default_factory=list)
+
+
+@dataclass
 class LadderResult:
     stages: list[StageStats]
     success: bool
@@ -260,26 +278,33 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                should_stop: Callable[[], bool] | None = None,
                deadline: float | None = None, seed: int | None = None,
                heartbeat: Callable[[Heartbeat], None] | None = None,
-               stages: list[Stage] | None = None) -> LadderResult:
+               stages: list[Stage] | None = None, resume: LadderState | None = None,
+               on_state: Callable[[LadderState], None] | None = None) -> LadderResult:
     """Run ``stages`` (default: schedule(cfg)) on an already seeded and prepared problem.
     Raises Cancelled.
 
     ``heartbeat`` is called after every Ipopt iteration (backends with an iteration
     callback): the caller throttles it (progress_format.heartbeat_printer). A J_initialize
     stage, wherever it is in ``stages``, gets stage 0's iteration cap, options and fallback
-    (continue_after builds such a list)."""
+    (continue_after builds such a list). ``resume`` and ``on_state``: the module docstring.
+    """
     stages = list(stages) if stages is not None else schedule(cfg)
     if not stages:
         raise ValueError("run_ladder: no stages to run")
-    stats: list[StageStats] = []
-    warm: WarmStart | None = None
-    t_max: float | None = None
-    fallbacks = 0
+    start = resume or LadderState([], None, None, 0)
+    if start.stages:
+        stages = [st for st in stages if st.index > start.stages[-1].index]
+        if not stages:  # saved after its final stage: solved, only its result was lost
+            return LadderResult(list(start.stages), True, "", start.fallbacks, start.warm)
+    stats: list[StageStats] = list(start.stages)
+    warm: WarmStart | None = start.warm
+    t_max: float | None = start.t_max
+    fallbacks = start.fallbacks
     name = getattr(backend, "name", "")
     stop = should_stop or (lambda: False)
 
     pace: _PaceGuard | None = None  # the guard of the solve running now, if any
-    earlier: list[float] = []  # CPU s/iteration of every solve so far: the guard's reference
+    earlier: list[float] = list(start.earlier)  # CPU s/iteration: the guard's reference
     running: dict[str, Any] = {}  # the stage now solving, its start and iterations so far
 
     def callback(_it: int, _obj: float, inf: float) -> bool:
@@ -386,6 +411,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
             return LadderResult(stats, False, msg, fallbacks)
         warm = res.warm if st.pass_multipliers else None
         t_max = problem.duration()
+        if on_state is not None:
+            on_state(LadderState(list(stats), warm, t_max, fallbacks, list(earlier)))
     return LadderResult(stats, True, "", fallbacks, warm)
 
 

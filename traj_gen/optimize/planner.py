@@ -10,15 +10,25 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 from traj_gen.errors import Cancelled, SolveFailed
 from traj_gen.optimize.backends.base import Backend
+from traj_gen.optimize.checkpoint import (
+    Checkpoint,
+    checkpoint_key,
+    restore_values,
+    save_checkpoint,
+    usable_checkpoint,
+    variable_values,
+)
 from traj_gen.optimize.coarse_start import CoarseStart, interpolate_solution
 from traj_gen.optimize.extract import extract_trajectory, node_extras, stage_history
 from traj_gen.optimize.ladder import (
     Heartbeat,
     LadderConfig,
+    LadderState,
     continue_after,
     run_ladder,
     with_final_eps,
@@ -121,12 +131,16 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
          settings: PlannerSettings | None = None, robot: Any | None = None,
          backend: Backend | None = None,
          heartbeat: Callable[[Heartbeat], None] | None = None,
-         gait: Trajectory | None = None) -> Trajectory:
+         gait: Trajectory | None = None,
+         checkpoint: str | Path | None = None) -> Trajectory:
     """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled.
 
     ``progress`` gets every finished stage, ``heartbeat`` every iteration of the running one
     (run_ladder). ``gait`` is the steady-state gait the request's apex came from, where the
     caller holds it in memory rather than as the apex's gait file (the turn's gait seed).
+    ``checkpoint``: a file the seed's ladder is saved to after every solved stage, and goes
+    on from when it holds this problem and seed (optimize/checkpoint.py; what happened is
+    in ``traj.request["checkpoint"]``). The caller removes it once the result is kept.
 
     ``robot`` skips loading the model again; ``backend`` replaces the one
     ``request.backend`` names (e.g. an instrumented wrapper). Where the time went before
@@ -159,21 +173,30 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     lap("coarse_build_s")
 
     gait = gait_seed_for(task, params, settings, gait)
+    n_variables = len(variable_values(problem.m))
     attempts: list[SeedAttempt] = []
     for seed in request.seeds[: request.max_seed_attempts]:
         if stop():
             raise Cancelled("stopped before seeding")
-        seeding = seed_problem(problem, seed, settings.seeding, settings.rate_range, gait)
+        key = checkpoint_key(request, seed, settings_record(cfg, settings))
+        saved, why_not = (None, "") if checkpoint is None else \
+            usable_checkpoint(checkpoint, key, n_variables)
+        if saved is not None:
+            restore_values(problem.m, saved.values)
+            seeding = saved.seeding
+        else:
+            seeding = seed_problem(problem, seed, settings.seeding, settings.rate_range, gait)
         run_cfg = cfg
         if settings.seeded_ladder and seeding["strategy"] == settings.seeding:
             run_cfg = LadderConfig.from_dict(merge_settings(asdict(cfg), settings.seeded_ladder))
             seeding["ladder"] = settings.seeded_ladder  # the trajectory says what it ran
-        coarse_record = None
-        if coarse is not None:
+        coarse_record = None if saved is None else saved.coarse_start
+        if coarse is not None and saved is None:
             coarse_record = coarse.start(problem, seed, run_cfg, gait, should_stop=should_stop,
                                          deadline=deadline, heartbeat=heartbeat)
             lap("coarse_ladder_s")
-        history: list[dict[str, Any]] = []
+        history: list[dict[str, Any]] = [] if saved is None else list(saved.history)
+        before = 0.0 if saved is None else saved.elapsed_s  # earlier runs' time on the seed
 
         def on_stage(stage: StageStats, history: list[dict[str, Any]] = history) -> None:
             # The slacks after every stage: how they converge as eps falls (Section 4.3.3).
@@ -182,13 +205,18 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
             if progress is not None:
                 progress(stage)
 
+        saver = None if checkpoint is None else _StageSaver(
+            Path(checkpoint), problem, key, seed, seeding, coarse_record, history,
+            before - t_start)
+
         lap("seeding_s")
         stages = None
         if coarse_record is not None and coarse_record["used"] \
                 and coarse_record["fine_ladder"] == "continue":
             stages = continue_after(run_cfg, coarse_record["until_eps"])
         result = run_ladder(problem, backend, run_cfg, progress=on_stage, should_stop=should_stop,
-                            deadline=deadline, seed=seed, heartbeat=heartbeat, stages=stages)
+                            deadline=deadline, seed=seed, heartbeat=heartbeat, stages=stages,
+                            resume=None if saved is None else saved.state, on_state=saver)
         lap("ladder_s")
         if not result.success:
             attempts.append(SeedAttempt(seed, result.stages, result.message))
@@ -201,8 +229,13 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                "task_params": params.__dict__,
                "coordinate_bounds": {c: list(b) for c, b in
                                      problem.coordinate_bounds.items()},
-               "fallbacks": result.fallbacks, "elapsed_s": time.monotonic() - t_start,
-               "timings": timings}
+               "fallbacks": result.fallbacks,
+               "elapsed_s": before + time.monotonic() - t_start, "timings": timings}
+        if saver is not None:
+            req["checkpoint"] = {
+                "file": saver.path.name, "ignored": why_not or None,
+                "resumed_after_stage": None if saved is None else saved.last_stage.index,
+                "save_errors": saver.errors}
         traj = extract_trajectory(problem, task.name, req, result.stages, size)
         traj.extras.update(stage_history(history))
         report = verify_trajectory(traj, problem.robot, friction=request.friction,
@@ -221,6 +254,36 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     tried = ", ".join(a.message for a in attempts) or "no seed tried"
     raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts,
                       timings=timings, problem_size=size)
+
+
+class _StageSaver:
+    """run_ladder's ``on_state``: the seed's checkpoint, written after every solved stage.
+    A checkpoint that cannot be written (a worker without the controller's file system)
+    does not fail the solve: the error is kept for the trajectory's record."""
+
+    def __init__(self, path: Path, problem: Problem, key: str, seed: int,
+                 seeding: dict[str, Any], coarse_record: dict[str, Any] | None,
+                 history: list[dict[str, Any]], clock_offset: float) -> None:
+        self.path, self.problem, self.key, self.seed = path, problem, key, seed
+        self.seeding, self.coarse_record, self.history = seeding, coarse_record, history
+        self.clock_offset = clock_offset  # + time.monotonic(): the seed's planner time
+        self.errors: list[str] = []
+
+    def __call__(self, state: LadderState) -> None:
+        try:
+            save_checkpoint(self.path, Checkpoint(
+                self.key, self.seed, state, variable_values(self.problem.m),
+                list(self.history), self.seeding, self.coarse_record,
+                self.clock_offset + time.monotonic()))
+        except OSError as exc:
+            self.errors.append(f"after stage {state.stages[-1].index}: {exc}")
+
+
+def settings_record(cfg: LadderConfig, settings: PlannerSettings) -> dict[str, Any]:
+    """The settings that choose a seed's path through the ladder (a checkpoint's key)."""
+    return {"ladder": asdict(cfg), "seeding": settings.seeding,
+            "rate_range": settings.rate_range, "seeded_ladder": settings.seeded_ladder,
+            "coarse": asdict(settings.coarse)}
 
 
 class _CoarseMesh:
