@@ -43,32 +43,33 @@ SPEED_NAMES = {0.5: "05ms", 1.0: "1ms", 2.0: "2ms", 4.0: "4ms"}  # the steady pr
 
 
 def test_committed_runs_resume_as_the_same_problems():
-    """`traj-gen run ... --out docs/results/chapter5-6_runs --resume` would solve no committed
-    seed again: every committed trajectory poses its preset's problem, the apex tasks from
-    the committed steady optimum at their speed (numbers, not the file they were first read
-    from). A seed recorded as failed has no file; a resume tries it again."""
+    """The page's commands (`traj-gen run ... --out docs/results/chapter5-6_runs --resume`,
+    with `--apex-from` the steady seed they name) would solve no committed seed again: every
+    committed trajectory poses its preset's problem, the apex tasks from the apex of a
+    committed steady seed at their speed (numbers, not the file they were first read from;
+    the optimum when they were solved, which a later seed may have beaten). A seed recorded
+    as failed has no file."""
     from dataclasses import replace
 
     from traj_gen.runner import load_experiment, same_problem
+    from traj_gen.stitched_runs import seed_with_apex
     from traj_gen.tasks.apex import apex_state
 
     runs = RESULTS / "chapter5-6_runs"
-
-    def apex_at(speed: float):
-        folder = runs / f"biped_steady_{SPEED_NAMES[speed]}"
-        steady = json.loads((folder / "results.json").read_text())
-        return apex_state(Trajectory.load(folder / steady["optimum_file"]))
-
     for index_path in sorted(runs.glob("*/results.json")):
         index = json.loads(index_path.read_text())
         exp = load_experiment(index["experiment"])
-        request = exp.request
-        if request.task != "steady-state":
-            apex = apex_at(request.target_speed)
-            request = replace(request, extras={**request.extras, "apex": apex.as_extras()})
         for rec in (r for r in index["seeds"] if r["success"]):
             path = index_path.parent / rec["file"]
-            assert same_problem(path, replace(request, seeds=[rec["seed"]])), path
+            request = replace(exp.request, seeds=[rec["seed"]])
+            if request.task != "steady-state":
+                params = Trajectory.load(path).request["task_params"]
+                steady = runs / f"biped_steady_{SPEED_NAMES[request.target_speed]}"
+                found = seed_with_apex(steady, params["apex_q"], params["apex_dq"])
+                assert found, f"{path}: its apex is no committed seed of {steady.name}"
+                apex = apex_state(Trajectory.load(found[0]))
+                request = replace(request, extras={**request.extras, "apex": apex.as_extras()})
+            assert same_problem(path, request), path
 
 
 def _table_value(text: str, section: str, row: str) -> float:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from traj_gen.errors import InvalidRequest
@@ -23,9 +24,17 @@ def test_stitch_writes_the_optima_end_to_end(tmp_path: Path):
     out = tmp_path / "long"
     assert main(["stitch", *map(str, FOLDERS), "--out", str(out), "--no-animation"]) == 0
     rec = json.loads((out / "stitched.json").read_text())
-    segments = [Trajectory.load(optimum_of(f)[0]) for f in FOLDERS]
-    assert [s["seed"] for s in rec["segments"]] == [optimum_of(f)[1] for f in FOLDERS]
+    segments = [Trajectory.load(RUNS / Path(s["folder"]).name / s["file"])
+                for s in rec["segments"]]
     assert [s["task"] for s in rec["segments"]] == ["steady-state", "turn", "steady-state"]
+    # The turn is its folder's optimum; each gait is the seed whose first state is the turn's
+    # apex, whichever seed has the lowest objective.
+    assert rec["segments"][1]["seed"] == optimum_of(FOLDERS[1])[1]
+    apex = segments[1].request["task_params"]
+    for k in (0, 2):
+        assert rec["segments"][k]["picked"] == "the apex of biped_turn_right45_2ms"
+        np.testing.assert_allclose(segments[k].q[0], apex["apex_q"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(segments[k].dq[0], apex["apex_dq"], rtol=0, atol=1e-9)
     assert all(s["verified"] for s in rec["segments"])
     assert len(rec["join_gaps"]) == 2 and max(rec["join_gaps"]) <= rec["join_tolerance"]
     stitched = Trajectory.load(out / "stitched.npz")

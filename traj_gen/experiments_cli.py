@@ -71,7 +71,8 @@ def add_report_subparser(subparsers: Any) -> argparse.ArgumentParser:
 
 def add_stitch_subparser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser("stitch", help="stitch the optima of experiment folders into "
-                              "one long horizon (traj_gen/stitched_runs.py)")
+                              "one long horizon; a steady-state folder gives the seed its "
+                              "neighbours' apex came from (traj_gen/stitched_runs.py)")
     p.add_argument("dirs", nargs="+", help="experiment folders (with results.json), in order")
     p.add_argument("--out", required=True, help="folder to write stitched.npz/.json into")
     p.add_argument("--join-tolerance", type=float, help="max state gap at a join (SI)")

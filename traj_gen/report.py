@@ -449,14 +449,18 @@ def stitched_section(folder: str | Path, out_md: Path) -> list[str]:
     rec = json.loads((folder / INDEX).read_text())
     summary = rec["summary"]
     lines = [f"## {folder.name}", "",
-             f"Stitched by `traj-gen stitch` (traj_gen/stitched_runs.py) from the optima of "
-             f"{len(rec['segments'])} experiments, {1e3 * rec['duration_s']:.0f} ms in all; "
+             f"Stitched by `traj-gen stitch` (traj_gen/stitched_runs.py) from "
+             f"{len(rec['segments'])} experiments (each one's optimum; a steady state the seed "
+             "its neighbours' apex came from), "
+             f"{1e3 * rec['duration_s']:.0f} ms in all; "
              f"largest state gap at a join {max(rec['join_gaps'], default=0.0):.1e} "
              f"(tolerance {rec['join_tolerance']:g}).", "",
-             "| segment | experiment | seed | duration [ms] | verified |", "|---|---|---|---|---|"]
+             "| segment | experiment | seed | picked as | duration [ms] | verified |",
+             "|---|---|---|---|---|---|"]
     for i, seg in enumerate(rec["segments"]):
         lines.append(f"| {i} ({seg['task']}) | {Path(seg['folder']).name} | {seg['seed']} | "
-                     f"{1e3 * seg['duration_s']:.1f} | {'yes' if seg['verified'] else '**no**'} |")
+                     f"{seg.get('picked', 'optimum')} | {1e3 * seg['duration_s']:.1f} | "
+                     f"{'yes' if seg['verified'] else '**no**'} |")
     fit = summary.get("sliding_mass")
     if fit:
         lines += ["", "Sliding-mass (bang-coast-bang) fit of the horizontal base speed (5.7), "

@@ -1,5 +1,7 @@
 """The long-horizon trajectory of thesis Figure 6.1 from solved experiment folders: each
-folder's optimum (results.json ``optimum_file``), stitched in order (traj_gen/stitch.py),
+folder's optimum (results.json ``optimum_file``), except that a steady-state folder gives the
+seed whose apex its neighbours (acceleration, turn, deceleration) were solved from
+(segment_files), stitched in order (traj_gen/stitch.py),
 with its summary (analysis.summarize: the sliding-mass fit of Chapter 5, Figure 5.8), its
 figures and an animation, written to one folder:
 
@@ -39,10 +41,57 @@ def optimum_of(folder: str | Path) -> tuple[Path, int]:
     return folder / name, int(index.get("optimum_seed", -1))
 
 
+def solved_files(folder: str | Path) -> list[tuple[Path, int]]:
+    """(file, seed) of every solved seed of an experiment folder (its results.json)."""
+    folder = Path(folder)
+    index = json.loads((folder / "results.json").read_text())
+    return [(folder / r["file"], int(r["seed"])) for r in index.get("seeds", [])
+            if r.get("success") and r.get("file")]
+
+
+def segment_files(folders: Sequence[str | Path]) -> list[tuple[Path, int, str]]:
+    """(file, seed, why) per folder: its optimum, or for a steady-state folder beside a task
+    that starts or ends at an apex, the seed whose first state is that apex. A join fits
+    only there: a steady seed solved later with a lower objective does not move the turns
+    already solved from the earlier one's apex."""
+    from traj_gen.trajectory import Trajectory
+
+    picked = [(*optimum_of(f), "optimum") for f in folders]
+    loaded = [Trajectory.load(path) for path, _seed, _why in picked]
+    for i, seg in enumerate(loaded):
+        if seg.task != "steady-state":
+            continue
+        for j in (i - 1, i + 1):
+            params = (loaded[j].request or {}).get("task_params") or {} \
+                if 0 <= j < len(loaded) else {}
+            if not params.get("apex_q"):
+                continue
+            match = seed_with_apex(folders[i], params["apex_q"], params["apex_dq"])
+            if match is not None:
+                picked[i] = (*match, f"the apex of {Path(folders[j]).name}")
+                break
+    return picked
+
+
+def seed_with_apex(folder: str | Path, q: Sequence[float],
+                   dq: Sequence[float]) -> tuple[Path, int] | None:
+    """(file, seed) of the folder's solved seed that starts at the apex (q, dq), or None."""
+    import numpy as np
+
+    from traj_gen.trajectory import Trajectory
+
+    for path, seed in solved_files(folder):
+        traj = Trajectory.load(path)
+        if np.allclose(traj.q[0], q, rtol=0, atol=1e-9) \
+                and np.allclose(traj.dq[0], dq, rtol=0, atol=1e-9):
+            return path, seed
+    return None
+
+
 def stitch_runs(folders: Sequence[str | Path], out: str | Path, *, animation: bool = True,
                 join_tolerance: float | None = None) -> dict[str, Any]:
-    """Stitch the optima of ``folders`` (in order) into ``out`` (module docstring); returns
-    the stitched.json record."""
+    """Stitch the segment_files of ``folders`` (in order) into ``out`` (module docstring);
+    returns the stitched.json record."""
     from traj_gen.analysis import summarize
     from traj_gen.analysis.plots import plot_heading, plot_speed
     from traj_gen.model import load_robot
@@ -51,8 +100,8 @@ def stitch_runs(folders: Sequence[str | Path], out: str | Path, *, animation: bo
 
     if not folders:
         raise InvalidRequest("segments", "at least one experiment folder is required")
-    picked = [optimum_of(f) for f in folders]
-    segments = [Trajectory.load(path) for path, _ in picked]
+    picked = segment_files(folders)
+    segments = [Trajectory.load(path) for path, _seed, _why in picked]
     traj = stitch(segments, join_tolerance or DEFAULT_JOIN_TOLERANCE)
     out = Path(out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
@@ -67,9 +116,10 @@ def stitch_runs(folders: Sequence[str | Path], out: str | Path, *, animation: bo
         figures["animation"] = animate(traj, robot, out / "animation.gif")
     record = {
         "segments": [{"folder": str(Path(f)), "file": path.name, "seed": seed,
-                      "task": seg.task, "duration_s": seg.duration,
+                      "picked": why, "task": seg.task, "duration_s": seg.duration,
                       "verified": bool(seg.verification.get("passed", False))}
-                     for f, (path, seed), seg in zip(folders, picked, segments, strict=True)],
+                     for f, (path, seed, why), seg in zip(folders, picked, segments,
+                                                          strict=True)],
         "join_gaps": traj.verification["join_gaps"],
         "join_tolerance": traj.request["join_tolerance"],
         "duration_s": traj.duration,
