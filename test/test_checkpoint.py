@@ -120,6 +120,10 @@ def test_a_seed_saved_after_its_final_stage_is_only_extracted_then_its_checkpoin
     assert checkpoint_path(out_file).name == "seed_0.checkpoint"  # not a seed_*.npz
     record = solve_seed(_request().to_dict(), str(out_file))
     assert record["success"] and record["file"] == "seed_0.npz"
+    # its time is the planner's on the seed across both runs, not the extraction's
+    assert record["resumed_after_stage"] == traj.stages[-1].index
+    assert record["wall_time_s"] == pytest.approx(traj.request["elapsed_s"], abs=5.0)
+    assert record["wall_time_s"] >= sum(s.wall_time for s in traj.stages)
     assert not checkpoint_path(out_file).exists()
     saved = Trajectory.load(out_file)
     assert saved.request["checkpoint"]["resumed_after_stage"] == traj.stages[-1].index

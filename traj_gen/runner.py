@@ -380,7 +380,11 @@ def solve_seed_trajectory(request: PlanRequest, gait: Any | None = None,
     used = (traj.request or {}).get("checkpoint") or {}
     if meta is not None and used.get("ignored"):
         say(f"[seed {seed}] checkpoint not used: {used['ignored']}; solved from the start")
-    record.update(success=traj.success, wall_time_s=time.monotonic() - t0,
+    wall = time.monotonic() - t0
+    if used.get("resumed_after_stage") is not None:  # the earlier runs' time counts too
+        wall = float(traj.request.get("elapsed_s", wall))
+        record["resumed_after_stage"] = used["resumed_after_stage"]
+    record.update(success=traj.success, wall_time_s=wall,
                   objective=float(traj.stages[-1].objective), duration_s=traj.duration,
                   stages=[asdict(s) for s in traj.stages],
                   iterations=int(sum(s.iterations for s in traj.stages)),
