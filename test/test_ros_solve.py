@@ -19,6 +19,7 @@ from traj_gen_msgs.action import PlanTrajectory as PlanAction  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from traj_gen.io.mcap_io import iter_raw, read_records, read_trajectory  # noqa: E402
+from traj_gen.optimize.checkpoint import read_meta  # noqa: E402
 from traj_gen.ros import convert  # noqa: E402
 
 N, EPS = 12, 1e-2
@@ -80,8 +81,10 @@ def test_action_feedback_per_stage_and_cancel(graph):
     feedback.clear()
     handle = _wait(client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(
         (time.monotonic(), f.feedback.stage))), 10.0)
-    wait_for(feedback, 1, timeout=120.0)
-    assert feedback, "no stage finished"
+    deadline = time.monotonic() + 120.0  # a stage's feedback, not the queue's
+    while not any(s.stage_count for _, s in feedback) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert any(s.stage_count for _, s in feedback), "no stage finished"
     slowest = max(s.wall_time for _, s in feedback)
     asked = time.monotonic()
     _wait(handle.cancel_goal_async(), 10.0)
@@ -89,3 +92,17 @@ def test_action_feedback_per_stage_and_cancel(graph):
     assert result.status == GoalStatus.STATUS_CANCELED, result.result.message
     assert result.result.message == "canceled"
     assert time.monotonic() - asked < max(5.0, 2 * slowest + 2.0)
+
+    # the same request again goes on after the canceled solve's last solved stage
+    library = graph.planner.library.folder
+    [checkpoint] = (library / "checkpoints").glob("monopod-hop_*.checkpoint")
+    saved = read_meta(checkpoint)["stages"][-1]["index"]
+    feedback.clear()
+    handle = _wait(client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(
+        (time.monotonic(), f.feedback.stage))), 10.0)
+    result = _wait(handle.get_result_async(), 150.0)
+    assert result.status == GoalStatus.STATUS_SUCCEEDED, result.result.message
+    assert f"went on after stage {saved}" in result.result.message
+    stages = [s.stage for _, s in feedback if s.stage_count]  # not the queue's feedback
+    assert stages[0] == saved + 1  # no stage before it was solved again
+    assert result.result.stats.verified and not checkpoint.exists()

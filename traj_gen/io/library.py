@@ -56,6 +56,12 @@ class Library:
         safe = re.sub(r"[^A-Za-z0-9_-]+", "_", task) or "trajectory"
         return self.folder / f"{safe}_{traj_id}.mcap"
 
+    def checkpoint_path(self, task: str, traj_id: str) -> Path:
+        """Where a solve of ``traj_id`` keeps its stage checkpoint until it is recorded
+        (optimize/checkpoint.py): a subfolder, out of the way of the library's listing."""
+        return self.folder / "checkpoints" / self.path_for(task, traj_id).with_suffix(
+            ".checkpoint").name
+
     def find(self, traj_id: str) -> Path | None:
         if not is_id(traj_id) or not self.folder.is_dir():
             return None

@@ -243,9 +243,10 @@ class PlannerNode(Node):
             if progress is not None:
                 progress(stage, solving["label"])
 
-        def solve(req: Any) -> Trajectory:
+        def solve(req: Any, checkpoint: Path | None = None) -> Trajectory:
             return plan(req, progress=counting, should_stop=stopping,
-                        settings=self.solver_settings(req.robot, req.task))
+                        settings=self.solver_settings(req.robot, req.task),
+                        checkpoint=checkpoint)
 
         def solve_prerequisite(pre: Any) -> Trajectory:
             solving["label"] = solve_label(pre)
@@ -290,8 +291,11 @@ class PlannerNode(Node):
                     self.get_logger().warning(f"library file unreadable, solving again: {exc}")
 
         after = f" ({note})" if pres else ""  # the prerequisite stays recorded for next time
+        # A canceled, timed-out or crashed solve leaves its last solved stage here; the same
+        # request (time_limit is not part of the id) goes on from it.
+        checkpoint = library.checkpoint_path(request.task, tid) if use_library else None
         try:
-            traj = solve(request)
+            traj = solve(request, checkpoint)
         except Cancelled as exc:
             return Outcome(False, f"canceled: {exc}{after}", canceled=True)
         except InvalidRequest as exc:
@@ -301,9 +305,16 @@ class PlannerNode(Node):
         wall = time.monotonic() - start
         traj.request = {**traj.request, "wall_time": wall,
                         "iterations_all_seeds": tally["iterations"]}
+        resumed = (traj.request.get("checkpoint") or {}).get("resumed_after_stage")
+        if resumed is not None:
+            note = "; ".join(filter(None, [note, f"went on after stage {resumed} of a "
+                                           "stopped solve of the same request"]))
         path = library.path_for(request.task, tid)
-        return self.deliver(traj, tid, path, None, served=False, wall_time=wall, note=note,
-                            problem_key=request_key(request))
+        outcome = self.deliver(traj, tid, path, None, served=False, wall_time=wall, note=note,
+                               problem_key=request_key(request))
+        if checkpoint is not None:
+            checkpoint.unlink(missing_ok=True)
+        return outcome
 
     def deliver(self, traj: Trajectory, tid: str, path: Path, stamp_ns: int | None,
                 served: bool, wall_time: float | None = None, note: str = "",
