@@ -99,6 +99,8 @@ def test_a_checkpoint_of_another_problem_or_settings_is_not_used(stopped_then_re
         assert other != key
         assert usable_checkpoint(path, other, n) == (None, "another problem or other "
                                                            "solver settings")
+    assert usable_checkpoint(path, checkpoint_key(_request(), 1, settings), n, seed=1) == \
+        (None, "it is seed 0's, not seed 1's")
     ckpt, why = usable_checkpoint(path, key, n + 1)
     assert ckpt is None and "variables" in why
     assert usable_checkpoint(path.with_name("none.npz"), key, n) == (None, "none saved")

@@ -139,15 +139,18 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
                       meta["seeding"], meta["coarse_start"], float(meta["elapsed_s"]))
 
 
-def usable_checkpoint(path: str | Path, key: str,
-                      n_variables: int) -> tuple[Checkpoint | None, str]:
-    """(the checkpoint at ``path`` if it is one of this problem and settings, why not)."""
+def usable_checkpoint(path: str | Path, key: str, n_variables: int,
+                      seed: int | None = None) -> tuple[Checkpoint | None, str]:
+    """(the checkpoint at ``path`` if it is one of this problem, settings and ``seed``
+    (``key``: checkpoint_key), why not)."""
     if not Path(path).is_file():
         return None, "none saved"
     try:
         ckpt = load_checkpoint(path)
     except (OSError, ValueError, KeyError) as exc:
         return None, f"unreadable ({exc})"
+    if seed is not None and ckpt.seed != seed:
+        return None, f"it is seed {ckpt.seed}'s, not seed {seed}'s"
     if ckpt.key != key:
         return None, "another problem or other solver settings"
     if len(ckpt.values) != n_variables:

@@ -180,7 +180,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
             raise Cancelled("stopped before seeding")
         key = checkpoint_key(request, seed, settings_record(cfg, settings))
         saved, why_not = (None, "") if checkpoint is None else \
-            usable_checkpoint(checkpoint, key, n_variables)
+            usable_checkpoint(checkpoint, key, n_variables, seed)
         if saved is not None:
             restore_values(problem.m, saved.values)
             seeding = saved.seeding
