@@ -132,3 +132,20 @@ def test_a_seed_saved_after_its_final_stage_is_only_extracted_then_its_checkpoin
     assert [s.iterations for s in saved.stages] == [s.iterations for s in traj.stages]
     assert saved.verification["passed"]
     np.testing.assert_allclose(saved.q, traj.q, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("status, kept", [("max_iter", False), ("time_limit", True)])
+def test_a_failed_seed_keeps_its_checkpoint_only_when_a_time_limit_stopped_it(
+        tmp_path, status, kept):
+    """A failure a resume keeps as tried would take the same path again from its checkpoint;
+    a time limit's would go on."""
+    from traj_gen.runner import checkpoint_path, keep_result, kept_on_resume
+
+    out_file = tmp_path / "seed_3.npz"
+    checkpoint_path(out_file).write_bytes(b"saved stages")
+    record = {"seed": 3, "success": False, "file": None,
+              "stages": [{"index": 0, "status": "solved"}, {"index": 1, "status": status}]}
+    keep_result(record, None, out_file)
+    assert checkpoint_path(out_file).exists() == kept
+    assert kept_on_resume(record) != kept and record["file"] is None
+    assert not out_file.exists()

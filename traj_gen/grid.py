@@ -431,9 +431,8 @@ def _collect(t: _Task, st: _ExpState, lib: Any) -> dict[str, Any]:
     finally:
         t.future.release()
     rec = dict(res.record)
+    keep_result(rec, res.traj, t.out_file)  # Trajectory.save: temp file + rename
     if res.traj is not None:
-        keep_result(res.traj, t.out_file)  # Trajectory.save: temp file + rename
-        rec["file"] = t.out_file.name
         if lib is not None and res.traj.success:
             from traj_gen.io.library import trajectory_id
 

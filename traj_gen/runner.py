@@ -407,24 +407,34 @@ def solve_seed(request_data: dict[str, Any], out_file: str) -> dict[str, Any]:
     """One seed's ladder, saved to ``out_file``. Returns its results.json record."""
     record, traj = solve_seed_trajectory(PlanRequest.from_dict(request_data),
                                          checkpoint=checkpoint_path(out_file))
-    if traj is not None:
-        keep_result(traj, out_file)
-        record["file"] = Path(out_file).name
+    keep_result(record, traj, out_file)
     return record
 
 
-def keep_result(traj: Any, out_file: str | Path) -> None:
-    """Save a seed's trajectory, then drop its stage checkpoint: the file now holds more."""
-    traj.save(out_file)
-    checkpoint_path(out_file).unlink(missing_ok=True)
+def keep_result(record: dict[str, Any], traj: Any, out_file: str | Path) -> None:
+    """Save a seed's trajectory (if it has one) to ``out_file`` and name it in ``record``.
+    Its stage checkpoint is dropped once it is of no more use: the seed file holds more, and
+    a failure a resume keeps (kept_on_resume) would take the same path again from it. A seed
+    stopped by a time limit keeps it, to go on from."""
+    if traj is not None:
+        traj.save(out_file)
+        record["file"] = Path(out_file).name
+    if traj is not None or kept_on_resume(record):
+        checkpoint_path(out_file).unlink(missing_ok=True)
+
+
+def kept_on_resume(record: dict[str, Any]) -> bool:
+    """A failed seed's record that a resume keeps as tried (recorded_failures): the solver's
+    own failure. Not a failure without a ladder (a lost task, a failed prerequisite) or one
+    that hit a time limit, which depends on the limit and the machine."""
+    return not record.get("success") and bool(record.get("stages")) \
+        and all(st.get("status") != "time_limit" for st in record["stages"])
 
 
 def recorded_failures(out: Path, request: PlanRequest) -> dict[int, dict[str, Any]]:
     """Seeds of ``request`` that failed on their own in an earlier run of the same problem
-    into ``out`` (its results.json), by seed. A resume keeps them as tried rather than
-    solving them again: a ladder takes the same path and fails the same way. Not kept: a
-    failure without a ladder (a lost task, a failed prerequisite) or one that hit a time
-    limit, which depends on the limit and the machine."""
+    into ``out`` (its results.json), by seed (kept_on_resume). A resume keeps them as tried
+    rather than solving them again: a ladder takes the same path and fails the same way."""
     try:
         index = json.loads((out / "results.json").read_text())
     except (OSError, ValueError):
@@ -432,8 +442,7 @@ def recorded_failures(out: Path, request: PlanRequest) -> dict[int, dict[str, An
     if index.get("request_key") != request_key(request):
         return {}
     return {int(r["seed"]): {**r, "resumed": True} for r in index.get("seeds", [])
-            if not r.get("success") and r.get("seed") in request.seeds and r.get("stages")
-            and all(st.get("status") != "time_limit" for st in r["stages"])}
+            if r.get("seed") in request.seeds and kept_on_resume(r)}
 
 
 def record_from_file(path: Path, seed: int) -> dict[str, Any]:

@@ -103,7 +103,7 @@ def save_checkpoint(path: str | Path, ckpt: Checkpoint) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
-        np.savez(f, meta=np.array(json.dumps(meta, default=_plain)), **arrays)
+        np.savez_compressed(f, meta=np.array(json.dumps(meta, default=_plain)), **arrays)
         f.flush()
         os.fsync(f.fileno())
     tmp.replace(path)
