@@ -67,7 +67,7 @@ def test_committed_runs_resume_as_the_same_problems():
                 steady = runs / f"biped_steady_{SPEED_NAMES[request.target_speed]}"
                 found = seed_with_apex(steady, params["apex_q"], params["apex_dq"])
                 assert found, f"{path}: its apex is no committed seed of {steady.name}"
-                apex = apex_state(Trajectory.load(found[0]))
+                apex = apex_state(found[2])
                 request = replace(request, extras={**request.extras, "apex": apex.as_extras()})
             assert same_problem(path, request), path
 

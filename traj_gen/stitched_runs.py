@@ -49,33 +49,35 @@ def solved_files(folder: str | Path) -> list[tuple[Path, int]]:
             if r.get("success") and r.get("file")]
 
 
-def segment_files(folders: Sequence[str | Path]) -> list[tuple[Path, int, str]]:
-    """(file, seed, why) per folder: its optimum, or for a steady-state folder beside a task
-    that starts or ends at an apex, the seed whose first state is that apex. A join fits
-    only there: a steady seed solved later with a lower objective does not move the turns
-    already solved from the earlier one's apex."""
+def segment_files(folders: Sequence[str | Path]) -> list[tuple[Path, int, str, Any]]:
+    """(file, seed, why, Trajectory) per folder: its optimum, or for a steady-state folder
+    beside a task that starts or ends at an apex, the seed whose first state is that apex.
+    A join fits only there: a steady seed solved later with a lower objective does not move
+    the turns already solved from the earlier one's apex."""
     from traj_gen.trajectory import Trajectory
 
-    picked = [(*optimum_of(f), "optimum") for f in folders]
-    loaded = [Trajectory.load(path) for path, _seed, _why in picked]
-    for i, seg in enumerate(loaded):
+    picked = [(path, seed, "optimum", Trajectory.load(path))
+              for path, seed in map(optimum_of, folders)]
+    for i, (_path, _seed, _why, seg) in enumerate(list(picked)):
         if seg.task != "steady-state":
             continue
         for j in (i - 1, i + 1):
-            params = (loaded[j].request or {}).get("task_params") or {} \
-                if 0 <= j < len(loaded) else {}
+            params = (picked[j][3].request or {}).get("task_params") or {} \
+                if 0 <= j < len(picked) else {}
             if not params.get("apex_q"):
                 continue
             match = seed_with_apex(folders[i], params["apex_q"], params["apex_dq"])
             if match is not None:
-                picked[i] = (*match, f"the apex of {Path(folders[j]).name}")
+                path, seed, traj = match
+                picked[i] = (path, seed, f"the apex of {Path(folders[j]).name}", traj)
                 break
     return picked
 
 
 def seed_with_apex(folder: str | Path, q: Sequence[float],
-                   dq: Sequence[float]) -> tuple[Path, int] | None:
-    """(file, seed) of the folder's solved seed that starts at the apex (q, dq), or None."""
+                   dq: Sequence[float]) -> tuple[Path, int, Any] | None:
+    """(file, seed, Trajectory) of the folder's solved seed that starts at the apex (q, dq),
+    or None."""
     import numpy as np
 
     from traj_gen.trajectory import Trajectory
@@ -84,7 +86,7 @@ def seed_with_apex(folder: str | Path, q: Sequence[float],
         traj = Trajectory.load(path)
         if np.allclose(traj.q[0], q, rtol=0, atol=1e-9) \
                 and np.allclose(traj.dq[0], dq, rtol=0, atol=1e-9):
-            return path, seed
+            return path, seed, traj
     return None
 
 
@@ -96,12 +98,11 @@ def stitch_runs(folders: Sequence[str | Path], out: str | Path, *, animation: bo
     from traj_gen.analysis.plots import plot_heading, plot_speed
     from traj_gen.model import load_robot
     from traj_gen.stitch import DEFAULT_JOIN_TOLERANCE, stitch
-    from traj_gen.trajectory import Trajectory
 
     if not folders:
         raise InvalidRequest("segments", "at least one experiment folder is required")
     picked = segment_files(folders)
-    segments = [Trajectory.load(path) for path, _seed, _why in picked]
+    segments = [traj for _path, _seed, _why, traj in picked]
     traj = stitch(segments, join_tolerance or DEFAULT_JOIN_TOLERANCE)
     out = Path(out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
@@ -118,8 +119,7 @@ def stitch_runs(folders: Sequence[str | Path], out: str | Path, *, animation: bo
         "segments": [{"folder": str(Path(f)), "file": path.name, "seed": seed,
                       "picked": why, "task": seg.task, "duration_s": seg.duration,
                       "verified": bool(seg.verification.get("passed", False))}
-                     for f, (path, seed, why), seg in zip(folders, picked, segments,
-                                                          strict=True)],
+                     for f, (path, seed, why, seg) in zip(folders, picked, strict=True)],
         "join_gaps": traj.verification["join_gaps"],
         "join_tolerance": traj.request["join_tolerance"],
         "duration_s": traj.duration,
