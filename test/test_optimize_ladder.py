@@ -49,6 +49,9 @@ def test_ladder_reaches_final_eps_and_verifies(solved, robot):
     assert traj.success
     assert traj.verification["passed"], traj.verification["failed"]
     assert [s.eps for s in traj.stages][-1] == pytest.approx(FINAL_EPS)
+    # Ipopt's own status is kept beside the mapped one
+    assert {s.solver_status for s in traj.stages} <= {"Solve_Succeeded",
+                                                       "Solved_To_Acceptable_Level"}
     assert [s.objective_name for s in traj.stages[:3]] == ["initialize", "time", "time"]
     assert all(s.objective_name == "torque" for s in traj.stages[3:])
     assert len(seen) >= len(traj.stages)  # progress called once per stage
@@ -144,6 +147,7 @@ def test_stage_time_limit_fails_the_seed_and_timings_are_reported(robot):
              robot=robot)
     [attempt] = info.value.attempts
     assert [s.status for s in attempt.stages] == ["time_limit"]
+    assert attempt.stages[0].solver_status.startswith("Maximum_"), attempt.stages[0]
     assert "stage 0" in str(info.value)
     assert info.value.problem_size["variables"] > 0
     timings = info.value.timings

@@ -395,6 +395,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                 solver_time=_sum_or_none(r.solver_time for r in results),
                 linear_algebra_time=_sum_or_none(r.linear_algebra_time for r in results),
                 fallback_reason="; then ".join(failures[:len(results) - 1]),
+                solver_status=str(res.raw_status or ""),
                 profile=summarize(r.trace for r in results if r.trace))
             # Out of time is not a bad warm start: a cold retry would only spend more of it.
             if ok or attempt == len(attempts) - 1 or res.status == "time_limit":
@@ -406,8 +407,10 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         if progress is not None:
             progress(s)
         if not s.success:
+            said = f" (Ipopt: {s.solver_status})" if s.status == "error" and s.solver_status \
+                else ""
             msg = (f"seed {seed}: stage {st.index} (eps = {st.eps:g}, {st.objective}) "
-                   f"ended '{s.status}' with violation {cv:.2e}")
+                   f"ended '{s.status}'{said} with violation {cv:.2e}")
             return LadderResult(stats, False, msg, fallbacks)
         warm = res.warm if st.pass_multipliers else None
         t_max = problem.duration()
