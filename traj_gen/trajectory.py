@@ -47,9 +47,9 @@ class StageStats:
     linear_algebra_time: float | None = None
     # Why the warm-multiplier solve was dropped for the cold one ("" when it was not).
     fallback_reason: str = ""
-    # The solver's own return status of the stage's last solve (Ipopt's name, e.g.
-    # Restoration_Failed), which ``status`` maps onto a few kinds: "error" alone does not
-    # say what stopped Ipopt. "" where the backend does not tell.
+    # The solver's own return status of the stage's last solve (Ipopt's names, e.g.
+    # Restoration_Failed; POUNCE's exit line), which ``status`` maps onto a few kinds:
+    # "error" alone does not say what stopped the solver. "" where the backend does not tell.
     solver_status: str = ""
     # Where the iterations went (optimize/iteration_profile.py: ms per iteration, mu,
     # regularization, factorizations, step sizes); {} when the backend kept no trace.

@@ -407,8 +407,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
         if progress is not None:
             progress(s)
         if not s.success:
-            said = f" (Ipopt: {s.solver_status})" if s.status == "error" and s.solver_status \
-                else ""
+            # "error" is many things; the solver's own name says which (backends differ)
+            said = f" ({s.solver_status})" if s.status == "error" and s.solver_status else ""
             msg = (f"seed {seed}: stage {st.index} (eps = {st.eps:g}, {st.objective}) "
                    f"ended '{s.status}'{said} with violation {cv:.2e}")
             return LadderResult(stats, False, msg, fallbacks)
