@@ -291,7 +291,7 @@ def main() -> int:
         print(table(a.table))
         return 0
 
-    import traj_gen.optimize.planner as planner
+    import traj_gen.planning.planner as planner
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.backends.casadi_backend import CasadiBackend
     from traj_gen.request import PlanRequest

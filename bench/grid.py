@@ -55,7 +55,7 @@ MONOPOD_STUDY = 4 * 10  # Chapter 4: cone/pyramid x mu 0.2/1.0, the preset's 10 
 
 def small_grid() -> list[Any]:
     """The small grid as experiments (casadi, final eps 1e-2, the sizes of SMALL)."""
-    from traj_gen.runner import load_experiment
+    from traj_gen.experiments.presets import load_experiment
 
     exps = []
     for name, over in SMALL.items():
@@ -67,8 +67,8 @@ def small_grid() -> list[Any]:
 
 
 def run_small(workers: int, out: Path) -> dict[str, Any]:
-    from traj_gen.grid import run_grid
-    from traj_gen.grid_cluster import local_client
+    from traj_gen.experiments.cluster import local_client
+    from traj_gen.experiments.grid import run_grid
 
     shutil.rmtree(out, ignore_errors=True)
     load0, t0 = os.getloadavg(), time.monotonic()
@@ -109,7 +109,7 @@ def read_plan_times(paths: list[Path]) -> dict[str, float]:
 
 def thesis_plans(times: dict[str, float]) -> tuple[list[dict[str, Any]], list[str]]:
     """Every plan of the thesis grid with its time and the steady-state group it waits for."""
-    from traj_gen.runner import PRESET_DIR, load_experiment
+    from traj_gen.experiments.presets import PRESET_DIR, load_experiment
 
     notes, plans = [], []
 

@@ -51,7 +51,7 @@ def _request(robot: str, nodes: int, final_eps: float) -> PlanRequest:
 def factorizations(robot: str, nodes: int, final_eps: float,
                    ipopt: dict[str, Any] | None = None) -> dict[str, Any]:
     from traj_gen.errors import SolveFailed
-    from traj_gen.optimize.planner import PlannerSettings, plan
+    from traj_gen.planning.planner import PlannerSettings, plan
 
     base = PlannerSettings.load()
     settings = replace(base, ladder=replace(base.ladder, print_level=6,
@@ -92,8 +92,8 @@ def jacobian_rank(robot: str, nodes: int) -> dict[str, Any]:
     import casadi as ca
 
     from traj_gen.optimize.backends.pyomo_converter import convert
-    from traj_gen.optimize.planner import build_problem
     from traj_gen.optimize.seeding import seed_problem
+    from traj_gen.planning.planner import build_problem
 
     problem, _task, _params = build_problem(_request(robot, nodes, 1e-4))
     seed_problem(problem, 0, "consistent", 1.0)

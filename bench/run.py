@@ -76,7 +76,7 @@ def git_commit() -> tuple[str, bool]:
 
 
 def machine_info() -> dict[str, Any]:
-    from traj_gen.grid import package_versions
+    from traj_gen.experiments.grid import package_versions
 
     cpu = platform.processor() or ""
     try:

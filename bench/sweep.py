@@ -96,8 +96,8 @@ def main() -> int:
     from traj_gen.optimize.backends import get_backend
     from traj_gen.optimize.coarse_start import CoarseStart
     from traj_gen.optimize.ladder import LadderConfig
-    from traj_gen.optimize.planner import PlannerSettings, merge_settings, plan
-    from traj_gen.progress_format import heartbeat_printer
+    from traj_gen.planning.planner import PlannerSettings, merge_settings, plan
+    from traj_gen.planning.progress import heartbeat_printer
     from traj_gen.request import PlanRequest
 
     req = PlanRequest(robot=a.robot, task=a.task, friction=a.friction, mu=a.mu, nodes=a.nodes,

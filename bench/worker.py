@@ -150,8 +150,8 @@ def job_build(spec: dict[str, Any]) -> dict[str, Any]:
     from traj_gen.model import load_robot
     from traj_gen.optimize.backends import get_backend
     from traj_gen.optimize.backends.base import ModelIndex
-    from traj_gen.optimize.planner import build_problem
     from traj_gen.optimize.problem_size import problem_size
+    from traj_gen.planning.planner import build_problem
     from traj_gen.request import PlanRequest
     import_s = time.perf_counter() - t
 
@@ -195,7 +195,7 @@ def job_build(spec: dict[str, Any]) -> dict[str, Any]:
 
 def _candidates_to_prerequisites(spec: dict[str, Any], pre: Any) -> str | None:
     """Put the best successful benchmark run that solved ``pre`` where runner looks first."""
-    from traj_gen.runner import request_key
+    from traj_gen.planning.keys import request_key
 
     key = request_key(pre)
     ok = [c for c in spec.get("candidates", []) if c.get("request_key") == key
@@ -211,16 +211,13 @@ def _candidates_to_prerequisites(spec: dict[str, Any], pre: Any) -> str | None:
 
 
 def job_prereq(spec: dict[str, Any]) -> dict[str, Any]:
-    from traj_gen.runner import (
-        Experiment,
-        default_resolver,
-        prerequisite_requests,
-        request_key,
-    )
+    from traj_gen.experiments.runner import default_resolver
+    from traj_gen.planning.keys import request_key
+    from traj_gen.planning.prerequisites import prerequisite_requests
 
     seeds = list(spec["seeds"])
     request = _request(spec, seeds, len(seeds))
-    pres = prerequisite_requests(Experiment(spec["case"], request), request)
+    pres = prerequisite_requests(request)
     out: list[dict[str, Any]] = []
     search = [spec["workdir"], *spec.get("prereq_search", [])]
     resolve = default_resolver(search=search, save_to=spec["workdir"],
@@ -238,16 +235,12 @@ def job_prereq(spec: dict[str, Any]) -> dict[str, Any]:
 
 def _attach_prerequisites(spec: dict[str, Any], request: Any) -> tuple[Any, dict[str, Any]]:
     """Lookup only (no solving inside a timed run): runner's find_solved + attach."""
-    from traj_gen.runner import (
-        Experiment,
-        attach_prerequisites,
-        find_solved,
-        prerequisite_requests,
-        request_key,
-    )
+    from traj_gen.experiments.records import find_solved
+    from traj_gen.planning.keys import request_key
+    from traj_gen.planning.prerequisites import attach_prerequisites, prerequisite_requests
     from traj_gen.tasks.apex import load_trajectory
 
-    pres = prerequisite_requests(Experiment(spec["case"], request), request)
+    pres = prerequisite_requests(request)
     if not pres:
         return request, {}
     trajs, sources = [], []
@@ -269,8 +262,8 @@ def job_solve(spec: dict[str, Any], partial: Path) -> dict[str, Any]:
     from traj_gen.optimize.backends import get_backend
     from traj_gen.optimize.coarse_start import CoarseStart
     from traj_gen.optimize.ladder import LadderConfig
-    from traj_gen.optimize.planner import PlannerSettings, plan
-    from traj_gen.runner import request_key
+    from traj_gen.planning.keys import request_key
+    from traj_gen.planning.planner import PlannerSettings, plan
     rec: dict[str, Any] = {"import_s": time.perf_counter() - t}
 
     seed = int(spec["seed"])

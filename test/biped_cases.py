@@ -31,6 +31,6 @@ def request(task: str, **kw: Any) -> PlanRequest:
 def plan_task(biped: Any, task: str, extras: dict, gait: Any = None, **kw: Any) -> Any:
     """``gait``: the steady state the apex came from, in memory (plan's ``gait``), as a grid
     hands it to the tasks that start from its gait (the acceleration's ramp seed)."""
-    from traj_gen.optimize.planner import plan
+    from traj_gen.planning.planner import plan
 
     return plan(request(task, extras=extras, **kw), robot=biped, gait=gait)

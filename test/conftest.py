@@ -95,7 +95,7 @@ def biped():
 def steady(biped, tmp_path_factory):
     from biped_cases import request
 
-    from traj_gen.optimize.planner import plan
+    from traj_gen.planning.planner import plan
 
     return _once_per_run(tmp_path_factory, "steady",
                          lambda: plan(request("steady-state"), robot=biped))
@@ -105,7 +105,7 @@ def steady(biped, tmp_path_factory):
 def apex_extras(steady):
     from biped_cases import request
 
-    from traj_gen.runner import request_key
+    from traj_gen.planning.keys import request_key
     from traj_gen.tasks.apex import apex_state
 
     # Named as the runner names a resolved prerequisite ("task:request_key"): then the

@@ -19,7 +19,7 @@ from traj_gen.optimize.checkpoint import (
     read_meta,
     usable_checkpoint,
 )
-from traj_gen.optimize.planner import PlannerSettings, plan, settings_record
+from traj_gen.planning.planner import PlannerSettings, plan, settings_record
 from traj_gen.request import PlanRequest
 
 N = 14
@@ -113,7 +113,8 @@ def test_a_seed_saved_after_its_final_stage_is_only_extracted_then_its_checkpoin
     the seed file and removes the checkpoint."""
     import shutil
 
-    from traj_gen.runner import checkpoint_path, solve_seed
+    from traj_gen.experiments.records import checkpoint_path
+    from traj_gen.experiments.seeds import solve_seed
     from traj_gen.trajectory import Trajectory
 
     path, _meta, _again, traj = stopped_then_resumed
@@ -139,7 +140,7 @@ def test_a_failed_seed_keeps_its_checkpoint_only_when_a_time_limit_stopped_it(
         tmp_path, status, kept):
     """A failure a resume keeps as tried would take the same path again from its checkpoint;
     a time limit's would go on."""
-    from traj_gen.runner import checkpoint_path, keep_result, kept_on_resume
+    from traj_gen.experiments.records import checkpoint_path, keep_result, kept_on_resume
 
     out_file = tmp_path / "seed_3.npz"
     checkpoint_path(out_file).write_bytes(b"saved stages")

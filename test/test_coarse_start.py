@@ -15,8 +15,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from traj_gen.optimize.coarse_start import CoarseStart, interpolate_solution
 from traj_gen.optimize.collocation import RADAU_C
-from traj_gen.optimize.planner import PlannerSettings, plan
 from traj_gen.optimize.problem import Problem, ProblemSpec
+from traj_gen.planning.planner import PlannerSettings, plan
 from traj_gen.request import PlanRequest
 
 

@@ -99,7 +99,7 @@ def _experiment(folder, seeds: dict[int, dict | None]) -> None:
 
 
 def test_report_has_the_foot_load_column(biped, tmp_path):
-    from traj_gen.report import write_report
+    from traj_gen.experiments.report import write_report
 
     folder = tmp_path / "biped_steady_test"
     _experiment(folder, {0: {"left_foot": 0.4, "right_foot": 0.6},
@@ -121,7 +121,7 @@ def test_report_has_the_foot_load_column(biped, tmp_path):
 def test_figure_5_4_reads_the_thesis_column_the_swing_constraint_selects(biped, tmp_path):
     """The same gait beside the thesis at 0.5 m/s: with (5.2) it ran, without it walked,
     so exactly one of the two rows agrees, and each row shows the gait summarize() finds."""
-    from traj_gen.report import write_report
+    from traj_gen.experiments.report import write_report
 
     folders = []
     for name, swing in (("biped_steady_with", 0.05), ("biped_steady_without", 0.0)):

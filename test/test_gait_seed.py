@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from traj_gen.errors import InvalidRequest
-from traj_gen.optimize.planner import build_problem
 from traj_gen.optimize.seeding import seed_problem
+from traj_gen.planning.keys import request_key
+from traj_gen.planning.planner import build_problem
 from traj_gen.request import PlanRequest
-from traj_gen.runner import request_key
 from traj_gen.tasks.apex import apex_state
 from traj_gen.tasks.turn import Turn
 from traj_gen.trajectory import Trajectory
@@ -124,7 +124,7 @@ def test_the_gait_file_is_provenance_not_problem(gait):
 
 
 def test_the_gait_seeds_ladder_is_checked_when_the_settings_load():
-    from traj_gen.optimize.planner import PlannerSettings
+    from traj_gen.planning.planner import PlannerSettings
 
     turn = PlannerSettings.load(robot="biped", task="turn")
     assert turn.seeding == "gait" and turn.seeded_ladder  # the turn's defaults
@@ -136,8 +136,8 @@ def test_the_gait_seeds_ladder_is_checked_when_the_settings_load():
 def test_a_gait_held_in_memory_seeds_the_turn_without_a_file(biped, gait):
     """A grid's prerequisite solved in the same run reaches the turn's seeds as a Trajectory
     with no file (grid.seed_task): the planner takes the gait from memory, not the line."""
-    from traj_gen.optimize.planner import PlannerSettings, gait_seed_for
-    from traj_gen.runner import attach_prerequisites
+    from traj_gen.planning.planner import PlannerSettings, gait_seed_for
+    from traj_gen.planning.prerequisites import attach_prerequisites
 
     fresh = Trajectory.load(GAIT)
     fresh.source_path = ""  # as solved on a worker, never saved

@@ -39,8 +39,9 @@ sys.path.insert(0, str(ROOT / "bench"))
 from grid import small_grid  # noqa: E402  (bench/grid.py: the grid the benchmark times)
 
 from traj_gen.errors import InvalidRequest  # noqa: E402
-from traj_gen.grid import run_grid  # noqa: E402
-from traj_gen.runner import PRESET_DIR, request_key  # noqa: E402
+from traj_gen.experiments.grid import run_grid  # noqa: E402
+from traj_gen.experiments.presets import PRESET_DIR  # noqa: E402
+from traj_gen.planning.keys import request_key  # noqa: E402
 
 BIN = Path(sys.executable).parent
 WORKERS = ("w0", "w1")
@@ -237,7 +238,7 @@ def test_duplicate_experiment_names_are_refused(cluster, tmp_path):
 # ----- the SLURM path: the job script dask-jobqueue would submit (no SLURM here) ---------
 
 def test_slurm_job_script_runs_single_thread_workers(tmp_path, capsys):
-    from traj_gen.experiments_cli import main
+    from traj_gen.experiments.cli import main
 
     cfg = tmp_path / "grid.yaml"
     cfg.write_text("slurm:\n  queue: short\n  account: lab42\n  cores: 8\n  memory: 16GB\n"
@@ -257,7 +258,7 @@ def test_slurm_job_script_runs_single_thread_workers(tmp_path, capsys):
 
 
 def test_grid_config_names_the_bad_key(tmp_path):
-    from traj_gen.grid_cluster import load_config, open_client
+    from traj_gen.experiments.cluster import load_config, open_client
 
     cfg = tmp_path / "grid.yaml"
     cfg.write_text("slurm:\n  partition: short\n")
@@ -277,8 +278,8 @@ def test_grid_config_names_the_bad_key(tmp_path):
 
 
 def test_local_cluster_workers_run_blas_single_threaded(monkeypatch):
-    from traj_gen.grid import where_solved
-    from traj_gen.grid_cluster import local_client
+    from traj_gen.experiments.cluster import local_client
+    from traj_gen.experiments.grid import where_solved
 
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         monkeypatch.delenv(name, raising=False)  # the cluster must set them, not inherit them
@@ -292,7 +293,7 @@ def test_local_cluster_workers_run_blas_single_threaded(monkeypatch):
 
 
 def test_cli_sends_presets_to_a_scheduler(cluster, tmp_path):
-    from traj_gen.experiments_cli import main
+    from traj_gen.experiments.cli import main
 
     # Crude hops (N = 12, the ladder stopped at eps 100): the command's plumbing, in seconds.
     code = main(["run", "monopod_hop", "--seeds", "3", "--nodes", "12", "--final-eps", "100",

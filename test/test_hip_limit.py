@@ -186,7 +186,7 @@ def test_urdf_range_of_an_absolute_hip():
 
 
 def test_request_key_sees_the_reference_only_when_absolute(tmp_path):
-    from traj_gen.runner import robot_hip_limit
+    from traj_gen.planning.keys import robot_hip_limit
 
     path = tmp_path / "monopod.yaml"
     path.write_text(BODY)

@@ -137,7 +137,7 @@ def test_warm_multiplier_policy_has_a_final_entry_over_the_objectives() -> None:
 
 
 def test_robot_section_merges_over_the_ladder(tmp_path, monkeypatch) -> None:
-    from traj_gen.optimize.planner import PlannerSettings
+    from traj_gen.planning.planner import PlannerSettings
 
     (tmp_path / "solver.yaml").write_text(
         "ladder:\n  tol: 1.0e-6\n  stage_options: {torque: {tol: 1.0e-4}}\n"
@@ -153,7 +153,7 @@ def test_robot_section_merges_over_the_ladder(tmp_path, monkeypatch) -> None:
 
 
 def test_task_section_merges_over_the_robot_section(tmp_path, monkeypatch) -> None:
-    from traj_gen.optimize.planner import PlannerSettings
+    from traj_gen.planning.planner import PlannerSettings
 
     (tmp_path / "solver.yaml").write_text(
         "ladder:\n  stage_options: {torque: {tol: 1.0e-4}}\n"
@@ -171,7 +171,7 @@ def test_task_section_merges_over_the_robot_section(tmp_path, monkeypatch) -> No
 
 def test_shipped_turn_section_starts_monotone_and_falls_back_adaptive() -> None:
     from traj_gen.optimize.ladder import Stage
-    from traj_gen.optimize.planner import PlannerSettings
+    from traj_gen.planning.planner import PlannerSettings
 
     cfg = PlannerSettings.load(robot="biped", task="turn").ladder
     stage0 = Stage(0, cfg.eps_start, "initialize")

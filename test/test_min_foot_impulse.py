@@ -12,10 +12,10 @@ from synthetic_steady import WEIGHT, steady_like
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.optimize.impulse import ImpulseFloor, floor_violation
-from traj_gen.optimize.planner import build_problem
 from traj_gen.optimize.verify import verify_trajectory
+from traj_gen.planning.keys import request_key
+from traj_gen.planning.planner import build_problem
 from traj_gen.request import PlanRequest
-from traj_gen.runner import request_key
 from traj_gen.tasks.contact_schedule import contact_windows, window_floors
 
 N = 12

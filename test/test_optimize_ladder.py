@@ -14,8 +14,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from traj_gen.optimize.ladder import LadderConfig, schedule, stage_ok
-from traj_gen.optimize.planner import plan
 from traj_gen.optimize.verify import verify_trajectory
+from traj_gen.planning.planner import plan
 from traj_gen.request import PlanRequest
 from traj_gen.tasks.monopod_hop import MonopodHopParams
 
@@ -83,7 +83,7 @@ def test_heartbeat_follows_every_iteration_of_every_stage(solved):
 
 def test_heartbeat_printer_logs_once_a_minute_per_stage():
     from traj_gen.optimize.ladder import Heartbeat
-    from traj_gen.progress_format import heartbeat_printer
+    from traj_gen.planning.progress import heartbeat_printer
 
     lines: list[str] = []
     beat = heartbeat_printer("seed 3", lines.append, every_s=60.0)
@@ -137,7 +137,7 @@ def test_stage_success_rule():
 
 def test_stage_time_limit_fails_the_seed_and_timings_are_reported(robot):
     from traj_gen.errors import SolveFailed
-    from traj_gen.optimize.planner import PlannerSettings
+    from traj_gen.planning.planner import PlannerSettings
 
     base = PlannerSettings.load()
     tight = replace(base, ladder=replace(base.ladder, stage_time_limit=1e-3,
@@ -164,7 +164,7 @@ def test_stages_carry_the_time_split(solved):
 
 
 def _one_seed(robot, **ladder):
-    from traj_gen.optimize.planner import PlannerSettings
+    from traj_gen.planning.planner import PlannerSettings
 
     base = PlannerSettings.load()
     settings = replace(base, ladder=replace(base.ladder, **ladder))

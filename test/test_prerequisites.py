@@ -18,8 +18,8 @@ from biped_cases import FINAL_EPS, SEEDS, SPEED, N, request
 from traj_gen.cli import main
 from traj_gen.errors import InvalidRequest
 from traj_gen.io.library import Library, trajectory_id
-from traj_gen.prerequisites import pending, resolve
-from traj_gen.runner import request_key
+from traj_gen.planning.keys import request_key
+from traj_gen.planning.prerequisites import pending, resolve
 from traj_gen.tasks import get_task
 
 
@@ -77,7 +77,7 @@ def test_library_first_then_a_recorded_solve(steady, tmp_path):
 
 
 def test_cli_plan_resolves_the_apex_and_records_the_gait(steady, tmp_path, capsys, monkeypatch):
-    import traj_gen.optimize.planner as planner
+    import traj_gen.planning.serve as serving
 
     planned: list = []
 
@@ -85,23 +85,27 @@ def test_cli_plan_resolves_the_apex_and_records_the_gait(steady, tmp_path, capsy
         planned.append(req)
         return steady
 
-    monkeypatch.setattr(planner, "plan", fake_plan)
+    monkeypatch.setattr(serving, "plan", fake_plan)
     argv = ["plan", "deceleration", "--target-speed", str(SPEED), "--nodes", str(N),
             "--final-eps", str(FINAL_EPS), *[a for s in SEEDS for a in ("--seed", str(s))],
             "--max-seed-attempts", str(len(SEEDS)), "--backend", "casadi",
             "--library", str(tmp_path)]
-    # An empty library: the gait is solved first (runner.resolve_prerequisite) and recorded.
+    # An empty library: the gait is solved first, then the deceleration; both are recorded.
     assert main(argv) == 0, capsys.readouterr()
     out = capsys.readouterr().out
     gait, decel = planned
     assert gait.task == "steady-state" and gait == pending(request("deceleration"))[0]
-    (path,) = tmp_path.glob("steady-state_*.mcap")
+    path = Library(tmp_path).find(trajectory_id(gait.to_dict()))
     assert f"recorded at {path}" in out
     assert (decel.extras["apex"]["q"], decel.extras["apex"]["dq"]) == _apex_of(steady)
-    # Again: from the library, no gait solve; `--set apex_from` still overrides.
+    # Again: the apex from the library and the deceleration served from it, nothing solved.
     assert main(argv) == 0
-    assert f"apex from library file {path}" in capsys.readouterr().out
-    assert [r.task for r in planned] == ["steady-state", "deceleration", "deceleration"]
+    again = capsys.readouterr().out
+    assert f"apex from library file {path}" in again and "served from the library" in again
+    assert [r.task for r in planned] == ["steady-state", "deceleration"]
+    # --no-lookup solves both again (and records them); `--set apex_from` still overrides.
+    assert main([*argv, "--no-lookup"]) == 0
+    assert [r.task for r in planned] == ["steady-state", "deceleration"] * 2
     assert main([*argv, "--set", f"apex_from={path}"]) == 0
     assert f"apex from extras.apex_from {path}" in capsys.readouterr().out
     assert planned[-1].extras == {"apex_from": str(path)}

@@ -51,8 +51,9 @@ def test_committed_runs_resume_as_the_same_problems():
     as failed has no file."""
     from dataclasses import replace
 
-    from traj_gen.runner import load_experiment, same_problem
-    from traj_gen.stitched_runs import seed_with_apex
+    from traj_gen.experiments.presets import load_experiment
+    from traj_gen.experiments.records import same_problem
+    from traj_gen.experiments.stitched_runs import seed_with_apex
     from traj_gen.tasks.apex import apex_state
 
     runs = RESULTS / "chapter5-6_runs"

@@ -28,7 +28,7 @@ from traj_gen_msgs.srv import PlanTrajectory  # noqa: E402
 
 from traj_gen.io.library import Library, trajectory_id  # noqa: E402
 from traj_gen.io.mcap_io import read_trajectory  # noqa: E402
-from traj_gen.runner import request_key  # noqa: E402
+from traj_gen.planning.keys import request_key  # noqa: E402
 
 TURN_DEG = 45.0
 # The node's answer matches biped_cases.request("turn", ...): as many attempts as seeds, no limit.

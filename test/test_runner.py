@@ -26,16 +26,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from biped_cases import FINAL_EPS, N
 
 from traj_gen.errors import InvalidRequest
+from traj_gen.experiments.presets import Experiment, load_experiment
+from traj_gen.experiments.records import find_solved
+from traj_gen.experiments.runner import default_resolver, run_experiment
+from traj_gen.planning.keys import request_key
 from traj_gen.request import PlanRequest
-from traj_gen.runner import (
-    Experiment,
-    default_resolver,
-    find_solved,
-    load_experiment,
-    prerequisite_requests,
-    request_key,
-    run_experiment,
-)
 
 PRESET_DIR = Path(__file__).resolve().parents[1] / "config" / "experiments"
 PRESETS = sorted(PRESET_DIR.glob("biped_*.yaml"))
@@ -79,9 +74,9 @@ def test_presets_load(path):
     assert exp.source == f"config/experiments/{path.name}"  # not this checkout's path
     if req.task == "steady-state":
         req.validate()
-        assert prerequisite_requests(exp, req) == []
+        assert exp.prerequisites(req) == []
     else:
-        (pre,) = prerequisite_requests(exp, req)
+        (pre,) = exp.prerequisites(req)
         assert pre.task == "steady-state" and pre.target_speed == req.target_speed
         assert pre.nodes == req.nodes
 
@@ -224,7 +219,7 @@ def test_prerequisite_found_in_sibling_folder_and_resolved_once(steady_run, acce
 
     root, _steady_exp, steady_index = steady_run
     exp = load_experiment(PRESET_DIR / "biped_accel_2ms.yaml")
-    (pre,) = prerequisite_requests(exp, replace(exp.request, **SMALL))
+    (pre,) = exp.prerequisites(replace(exp.request, **SMALL))
     found = find_solved(pre, [root])
     assert found is not None and found.name == steady_index["optimum_file"]
 
@@ -251,7 +246,7 @@ def test_prerequisite_found_in_sibling_folder_and_resolved_once(steady_run, acce
 
 
 def test_report_writes_tables_and_figures(steady_run, tmp_path):
-    from traj_gen.report import write_report
+    from traj_gen.experiments.report import write_report
 
     root, exp, index = steady_run
     md = write_report([root / exp.name], tmp_path / "report.md", plots=True,
@@ -265,7 +260,7 @@ def test_report_writes_tables_and_figures(steady_run, tmp_path):
 
 
 def test_report_names_a_prerequisite_in_either_record_format():
-    from traj_gen.report import _prerequisite_line
+    from traj_gen.experiments.report import _prerequisite_line
 
     runner = {"task": "steady-state", "request_key": "k1", "seed_used": 2,
               "resolve_time_s": 3.2, "solve_time_s": 700.0}
@@ -279,7 +274,7 @@ def test_report_names_a_prerequisite_in_either_record_format():
 
 
 def test_side_by_side_cells_flag_what_is_over_25_percent_off():
-    from traj_gen.report import _side_cell
+    from traj_gen.experiments.report import _side_cell
 
     assert _side_cell([100.0, 110.0], 100.0) == "105.00 +- 5.00 (100.00)"
     assert _side_cell([880.0], 390.2) == "**880.00 +- 0.00** (390.20)"

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from traj_gen.errors import InvalidRequest
-from traj_gen.experiments_cli import main
-from traj_gen.report import write_report
-from traj_gen.stitched_runs import optimum_of
+from traj_gen.experiments.cli import main
+from traj_gen.experiments.report import write_report
+from traj_gen.experiments.stitched_runs import optimum_of
 from traj_gen.trajectory import Trajectory
 
 RUNS = Path(__file__).resolve().parents[1] / "docs" / "results" / "chapter5-6_runs"

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from traj_gen.optimize.planner import build_problem
 from traj_gen.optimize.verify import verify_trajectory
+from traj_gen.planning.planner import build_problem
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import Trajectory
 

@@ -17,12 +17,11 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
 from traj_gen.io.library import DEFAULT_FOLDER as DEFAULT_LIBRARY
-from traj_gen.progress_format import format_problem_size, format_stage, heartbeat_printer, say
+from traj_gen.planning.progress import format_problem_size, format_stage, heartbeat_printer, say
 from traj_gen.trajectory import StageStats
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CANCELLED = 0, 1, 2, 130
@@ -57,17 +56,21 @@ def build_parser() -> argparse.ArgumentParser:
                       help="task parameter (yaml value), e.g. --set flight_time=0.1 or "
                       "--set apex_from=steady.npz")
     plan.add_argument("--library", default=str(DEFAULT_LIBRARY),
-                      help="trajectory library where the apex of acceleration, deceleration "
-                      "and turn is looked up and a solved steady-state gait is recorded "
-                      "(default: %(default)s)")
+                      help="trajectory library: the request (and the apex of acceleration, "
+                      "deceleration and turn) is looked up there, and what is solved is "
+                      "recorded there (default: %(default)s)")
     plan.add_argument("--out", help="write the Trajectory here (.npz)")
+    plan.add_argument("--no-lookup", action="store_true",
+                      help="solve the request (and its prerequisite) even when the library "
+                      "holds them; what is solved is still recorded there")
     plan.add_argument("--checkpoint", metavar="FILE",
                       help="save the ladder here after every solved stage, and go on from "
                       "its last solved stage when FILE holds this problem (a stopped or "
-                      "killed plan); removed once the plan succeeds")
+                      "killed plan); removed once the plan succeeds (default: the "
+                      "library's checkpoint of this request)")
     plan.set_defaults(func=_cmd_plan)
     # The replay runner imports rclpy only when it runs, so `plan` works without ROS.
-    from traj_gen.experiments_cli import (
+    from traj_gen.experiments.cli import (
         add_report_subparser,
         add_run_subparser,
         add_stitch_subparser,
@@ -112,56 +115,43 @@ def build_request(args: argparse.Namespace) -> Any:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from traj_gen import prerequisites
     from traj_gen.io.library import Library
-    from traj_gen.optimize.planner import plan
     from traj_gen.optimize.verify import format_report
-    from traj_gen.runner import solve_label
+    from traj_gen.planning.serve import serve
 
     request = build_request(args)
-    pres = prerequisites.pending(request)  # validates (all but an apex still to be resolved)
     t0 = time.monotonic()
     print(f"planning {request.task} ({request.robot}, {request.friction}, mu = {request.mu:g}, "
           f"N = {request.nodes}, final eps = {request.final_eps:g}, seeds {request.seeds})",
           flush=True)
-    note = prerequisites.apex_note(request)
-    if pres:
-        def log(text: str) -> None:
-            print(text, flush=True)
 
-        # No solve given: a prerequisite not in the library is planned (stages as "[prereq]").
-        try:
-            resolved = prerequisites.resolve(request, pres, Library(args.library), log=log)
-        except SolveFailed as exc:
-            print(f"FAILED: {solve_label(pres[0])}: {exc}", file=sys.stderr)
-            return EXIT_FAILED
-        request, note = resolved.request, resolved.note
-    elif note:
-        print(f"{request.task}: {note}", flush=True)
+    def progress(s: StageStats, solve: str) -> None:
+        label = "" if solve == request.task else f"[{solve}] "
+        print(label + format_stage(s, time.monotonic() - t0), flush=True)
 
-    def progress(s: StageStats) -> None:
-        print(format_stage(s, time.monotonic() - t0), flush=True)
+    def log(text: str) -> None:
+        print(text, flush=True)
 
     try:
-        traj = plan(request, progress=progress, heartbeat=heartbeat_printer("running", say),
-                    checkpoint=args.checkpoint)
+        served = serve(request, Library(args.library), progress=progress,
+                       heartbeat=heartbeat_printer("running", say),
+                       checkpoint=args.checkpoint, use_library=not args.no_lookup, log=log)
     except SolveFailed as exc:
         print(f"FAILED: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    traj, note = served.trajectory, served.note
     used = traj.request.get("checkpoint") or {}
-    if used.get("resumed_after_stage") is not None:
-        print(f"went on from {args.checkpoint} after stage {used['resumed_after_stage']}")
-    elif used.get("ignored") not in (None, "none saved"):
+    if args.checkpoint and used.get("ignored") not in (None, "none saved"):
         print(f"{args.checkpoint} not used: {used['ignored']}")
-    print(f"seed {traj.request.get('seed_used')} succeeded: duration {traj.duration:.4f} s, "
-          f"total {time.monotonic() - t0:.1f} s" + (f"; {note}" if note else ""))
+    how = "served from the library" if served.from_library \
+        else f"seed {traj.request.get('seed_used')} succeeded"
+    print(f"{how}: duration {traj.duration:.4f} s, total {time.monotonic() - t0:.1f} s"
+          + (f"; {note}" if note else "") + f"; recorded at {served.path}")
     print(format_problem_size(traj.problem_size))
     print(format_report(traj.verification))
     if args.out:
         path = traj.save(args.out)
         print(f"saved {path}")
-    if args.checkpoint:
-        Path(args.checkpoint).unlink(missing_ok=True)
     return EXIT_OK
 
 

@@ -1,4 +1,7 @@
-"""PlanRequest: what a caller asks the planner for (the CLI and the ROS layer build one)."""
+"""PlanRequest: what a caller asks the planner for (the CLI and the ROS layer build one).
+
+``PlanRequest.validate`` checks the request's own fields; the task's name and parameters are
+the task registry's to check (``traj_gen.tasks.validate_request`` does both)."""
 
 from __future__ import annotations
 
@@ -28,13 +31,12 @@ class PlanRequest:
     extras: dict[str, Any] = field(default_factory=dict)  # task-specific parameters
 
     def validate(self) -> PlanRequest:
-        """Raise InvalidRequest(field, allowed range) for the first bad field."""
-        from traj_gen.tasks import TASKS  # tasks import optimize; keep this import lazy
-
+        """Raise InvalidRequest(field, allowed range) for the first bad field of the request's
+        own; the task name and its parameters are checked by ``tasks.validate_request``."""
         if not isinstance(self.robot, str) or not self.robot:
             raise InvalidRequest("robot", "a robot name, e.g. 'monopod'")
-        if self.task not in TASKS:
-            raise InvalidRequest("task", f"unknown task '{self.task}'; allowed: {sorted(TASKS)}")
+        if not isinstance(self.task, str) or not self.task:
+            raise InvalidRequest("task", "a task name, e.g. 'monopod-hop'")
         if self.target_speed is not None and not (
                 _finite(self.target_speed) and 0.0 <= self.target_speed <= 10.0):
             raise InvalidRequest("target_speed", f"allowed range 0..10 m/s, got "
@@ -64,7 +66,6 @@ class PlanRequest:
             raise InvalidRequest("backend", "a backend name: auto, casadi, pounce, ipopt")
         if not isinstance(self.extras, dict):
             raise InvalidRequest("extras", "a mapping of task parameters")
-        TASKS[self.task].params(self)  # task-specific validation (names its own field)
         return self
 
     def to_dict(self) -> dict[str, Any]:

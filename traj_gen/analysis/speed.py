@@ -184,7 +184,3 @@ def trajectory_speed(traj: Any) -> np.ndarray:
     """Horizontal base speed (m/s) per sample."""
     ix, iy = traj.coordinates.index("x"), traj.coordinates.index("y")
     return horizontal_speed(traj.dq[:, ix], traj.dq[:, iy])
-
-
-def trajectory_sliding_mass(traj: Any, *, v_start: float | None = None) -> SlidingMassFit:
-    return fit_sliding_mass(traj.t, trajectory_speed(traj), v_start=v_start)

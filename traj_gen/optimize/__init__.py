@@ -1,6 +1,6 @@
 """The optimization core: robot + task -> Pyomo MPCC -> epsilon ladder -> verified Trajectory.
 
-Public API: ``plan`` (planner.py), ``Problem`` / ``ProblemSpec`` (problem.py),
+Public API: ``Problem`` / ``ProblemSpec`` (problem.py),
 ``get_friction_model`` (friction.py), ``run_ladder`` / ``LadderConfig`` / ``schedule``
 (ladder.py), ``verify_trajectory`` (verify.py). Pure Python, no ROS. Submodules are imported
 lazily so that ``import traj_gen.optimize.backends`` stays light.
@@ -11,9 +11,6 @@ from __future__ import annotations
 from typing import Any
 
 _EXPORTS = {
-    "plan": "traj_gen.optimize.planner",
-    "build_problem": "traj_gen.optimize.planner",
-    "PlannerSettings": "traj_gen.optimize.planner",
     "Problem": "traj_gen.optimize.problem",
     "ProblemSpec": "traj_gen.optimize.problem",
     "get_friction_model": "traj_gen.optimize.friction",

@@ -47,9 +47,3 @@ def add_hard_contact(problem: Problem) -> None:
         return m.compl_scale * sum(m.rho[g, j, f] for j in m.J) * m.grf[n, f, 2] <= m.eps
 
     m.compl_contact = pe.Constraint(m.N, m.F, rule=compl)
-
-
-def contact_count(n_nodes: int, n_feet: int) -> dict[str, int]:
-    """Hand count of what add_hard_contact adds (used by the problem-size test)."""
-    return {"variables": 3 * n_nodes * n_feet, "equalities": 3 * n_nodes * n_feet,
-            "inequalities": n_feet + n_nodes * n_feet, "complementarities": n_nodes * n_feet}

@@ -8,7 +8,7 @@ Interfaces (docs/ros.md has the full table):
           bootstrap.sh or the colcon build makes it where it is missing), /robot_description,
           /traj_gen/trajectory_data
 
-The node is thin: it parses the request, calls traj_gen.optimize.planner.plan, converts and
+The node is thin: it parses the request, calls traj_gen.planning.planner.plan, converts and
 records. Requests are solved one at a time, first come first served (traj_gen.ros.solve_queue):
 a request with a bad field is answered at once; every other one waits its turn in a FIFO queue
 of at most ``max_queue`` waiting requests (a further one is refused, "queue full: ..."). The
@@ -20,9 +20,9 @@ waits longer than its time limit is answered with how long it waited, and a requ
 its turn solves with what is left of its time limit.
 
 Acceleration, deceleration and turn need the apex of a steady-state gait. Unless the request
-names one (extras ``apex`` / ``apex_from``), traj_gen.prerequisites resolves it inside the same
-request (same lock, same cancel and time limit): from the library, else by solving the gait
-first (its stages in the action feedback with ``solve: "prerequisite steady-state"``) and
+names one (extras ``apex`` / ``apex_from``), ``serve`` resolves it inside the same request
+(same lock, same cancel and time limit): from the library, else by solving the gait first
+(its stages in the action feedback with ``solve: "prerequisite steady-state"``) and
 recording it to the library. The response says where the apex came from.
 """
 
@@ -31,8 +31,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Any
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -41,11 +40,11 @@ from rclpy.node import Node
 from traj_gen_msgs.action import PlanTrajectory as PlanAction
 from traj_gen_msgs.srv import PlanTrajectory
 
-from traj_gen import prerequisites
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed, TrajGenError
 from traj_gen.io import messages as layout
-from traj_gen.io.library import DEFAULT_FOLDER, Library, trajectory_id
-from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info
+from traj_gen.io.library import DEFAULT_FOLDER, Library
+from traj_gen.planning.prerequisites import pending
+from traj_gen.planning.serve import Served, serve
 from traj_gen.ros import convert
 from traj_gen.ros.publishing import SolutionPublisher
 from traj_gen.ros.solve_queue import Job, QueueFull, SolveQueue
@@ -164,7 +163,7 @@ class PlannerNode(Node):
     def build_request(self, msg: Any) -> Any:
         """PlanRequest message -> validated core PlanRequest (node defaults fill the zeros).
         The apex of an acceleration, deceleration or turn may still be missing: every other
-        field is checked, and ``run`` resolves the apex (traj_gen.prerequisites)."""
+        field is checked, and ``serve`` resolves the apex (planning/prerequisites.py)."""
         from traj_gen.request import PlanRequest
         from traj_gen.tasks import get_task
 
@@ -185,7 +184,7 @@ class PlannerNode(Node):
             fields["seeds"] = [int(s) for s in self.param("seeds")]
         fields["max_seed_attempts"] = int(self.param("max_seed_attempts"))
         request = PlanRequest.from_dict({k: v for k, v in fields.items() if v is not None})
-        prerequisites.pending(request)  # validates (all but an apex still to be resolved)
+        pending(request)  # validates (all but an apex still to be resolved)
         return request
 
     # ----- the work, shared by the service and the action -----
@@ -211,132 +210,46 @@ class PlannerNode(Node):
 
     def _run_locked(self, msg: Any, progress: Progress | None,
                     should_stop: Callable[[], bool] | None, start: float | None) -> Outcome:
-        from traj_gen.optimize.planner import plan
-        from traj_gen.runner import request_key, solve_label
-
         now = time.monotonic()
         start = now if start is None else min(start, now)
         try:
             request = self.build_request(msg)
-            pres = prerequisites.pending(request)
         except InvalidRequest as exc:
             return Outcome(False, f"invalid request: {exc}")
+        if request.time_limit > 0 and start + request.time_limit <= now:
+            return Outcome(False, self._late_message(request.time_limit, now - start))
         stop = should_stop or (lambda: False)
-        # The time limit covers the whole request, a prerequisite solve (and, for a service
-        # request, its wait in the queue) included.
-        deadline = start + request.time_limit if request.time_limit > 0 else None
-        if deadline is not None and start < now:
-            if deadline - now <= 0:
-                return Outcome(False, self._late_message(request.time_limit, now - start))
-            request = replace(request, time_limit=deadline - now)  # not part of the id
-
-        def stopping() -> bool:
-            late = deadline is not None and time.monotonic() > deadline + 1.0
-            return self._shutting_down.is_set() or stop() or late
-
-        tally = {"iterations": 0}
-        solving = {"label": request.task}  # which solve an error or a stage belongs to
-
-        def counting(stage: Any) -> None:  # iterations of every stage of every seed tried
-            if solving["label"] == request.task:  # a prerequisite's are in its own recording
-                tally["iterations"] += int(stage.iterations)
-            if progress is not None:
-                progress(stage, solving["label"])
-
-        def solve(req: Any, checkpoint: Path | None = None) -> Trajectory:
-            return plan(req, progress=counting, should_stop=stopping,
-                        settings=self.solver_settings(req.robot, req.task),
-                        checkpoint=checkpoint)
-
-        def solve_prerequisite(pre: Any) -> Trajectory:
-            solving["label"] = solve_label(pre)
-            try:
-                return solve(pre)
-            finally:
-                solving["label"] = request.task
-
-        note = prerequisites.apex_note(request)
-        library = self.library
-        use_library = bool(self.param("use_library"))
         try:
-            if pres:
-                resolved = prerequisites.resolve(
-                    request, pres, library, solve_prerequisite, log=self.get_logger().info,
-                    namespace=self.get_fully_qualified_name(), use_library=use_library)
-                request, note = resolved.request, resolved.note
-                if deadline is not None:
-                    left = deadline - time.monotonic()
-                    if left <= 0:
-                        return Outcome(False, f"time_limit: {request.time_limit:g} s used up "
-                                       f"by the prerequisite ({note}); ask again (it is in "
-                                       "the library now) or give a longer time_limit")
-                    request = replace(request, time_limit=left)  # not part of the id
+            served = serve(request, self.library,
+                           progress=progress, should_stop=lambda: (
+                               self._shutting_down.is_set() or stop()),
+                           solver_overrides=self.solver_overrides(),
+                           use_library=bool(self.param("use_library")), started=start,
+                           namespace=self.get_fully_qualified_name(),
+                           log=self.get_logger().info)
         except Cancelled as exc:
-            return Outcome(False, f"canceled: {exc} ({solving['label']})", canceled=True)
-        except InvalidRequest as exc:
-            return Outcome(False, f"invalid request: {solving['label']}: {exc}")
-        except SolveFailed as exc:
-            return Outcome(False, f"solve failed: {solving['label']}: {exc}",
-                           attempts=exc.attempts)
-        identity = request.to_dict()
-        tid = trajectory_id(identity)
-        if use_library:
-            found = library.find(tid)
-            if found is not None:
-                try:
-                    traj, info = read_trajectory_with_info(found)
-                    return self.deliver(traj, tid, found, int(info.get("stamp_ns", 0)) or None,
-                                        served=True, note=note)
-                except McapReadError as exc:
-                    self.get_logger().warning(f"library file unreadable, solving again: {exc}")
-
-        after = f" ({note})" if pres else ""  # the prerequisite stays recorded for next time
-        # A canceled, timed-out or crashed solve leaves its last solved stage here; the same
-        # request (time_limit is not part of the id) goes on from it.
-        checkpoint = library.checkpoint_path(request.task, tid) if use_library else None
-        try:
-            traj = solve(request, checkpoint)
-        except Cancelled as exc:
-            return Outcome(False, f"canceled: {exc}{after}", canceled=True)
+            return Outcome(False, f"canceled: {exc}", canceled=True)
         except InvalidRequest as exc:
             return Outcome(False, f"invalid request: {exc}")
         except SolveFailed as exc:
-            return Outcome(False, f"solve failed: {exc}{after}", attempts=exc.attempts)
-        wall = time.monotonic() - start
-        traj.request = {**traj.request, "wall_time": wall,
-                        "iterations_all_seeds": tally["iterations"]}
-        resumed = (traj.request.get("checkpoint") or {}).get("resumed_after_stage")
-        if resumed is not None:
-            note = "; ".join(filter(None, [note, f"went on after stage {resumed} of a "
-                                           "stopped solve of the same request"]))
-        path = library.path_for(request.task, tid)
-        outcome = self.deliver(traj, tid, path, None, served=False, wall_time=wall, note=note,
-                               problem_key=request_key(request))
-        if checkpoint is not None:
-            checkpoint.unlink(missing_ok=True)
-        return outcome
+            return Outcome(False, f"solve failed: {exc}", attempts=exc.attempts)
+        return self.deliver(served)
 
-    def deliver(self, traj: Trajectory, tid: str, path: Path, stamp_ns: int | None,
-                served: bool, wall_time: float | None = None, note: str = "",
-                problem_key: str = "") -> Outcome:
-        """Record (unless ``served`` from the library), publish, answer. ``note``: where the
-        apex came from; ``problem_key`` (runner.request_key) is indexed with a new file."""
-        ns = self.get_fully_qualified_name()
-        stamp_ns = stamp_ns or time.time_ns()
-        records = convert.trajectory_messages(traj, stamp_ns, ns, tid, wall_time)
-        if not served:
-            self.library.record(traj, tid, path, stamp_ns=stamp_ns, namespace=ns,
-                                wall_time=wall_time, records=records,
-                                problem_key=problem_key)
-        self.publisher.publish(records, animate=bool(self.param("animate")))
+    def deliver(self, served: Served) -> Outcome:
+        """Publish a served request's recorded messages and answer."""
+        traj = served.trajectory
+        wall_time = None if served.from_library else traj.request.get("wall_time")
+        self.publisher.publish(served.records, animate=bool(self.param("animate")))
         stats = convert.solve_stats_message(traj, wall_time)
-        how = "served from the library" if served else f"solved in {stats.wall_time:.1f} s"
+        how = "served from the library" if served.from_library \
+            else f"solved in {stats.wall_time:.1f} s"
         message = (f"{traj.task}: {traj.n_nodes} nodes, {traj.duration:.3f} s, {how}, "
                    f"verified={stats.verified}")
-        if note:
-            message += f"; {note}"
-        self.get_logger().info(f"{message}; recorded at {path}")
-        return Outcome(True, message, tid, str(path), stats, trajectory=traj)
+        if served.note:
+            message += f"; {served.note}"
+        self.get_logger().info(f"{message}; recorded at {served.path}")
+        return Outcome(True, message, served.trajectory_id, str(served.path), stats,
+                       trajectory=traj)
 
     # ----- the queue -----
 
@@ -462,12 +375,9 @@ class PlannerNode(Node):
         return self.run(goal_handle.request.request, progress,
                         lambda: goal_handle.is_cancel_requested)
 
-    def solver_settings(self, robot: str | None = None, task: str | None = None) -> Any:
-        """PlannerSettings with the solver_overrides_yaml parameter applied, for ``robot`` and
-        ``task`` (None = defaults: plan() then loads the robot's and task's own)."""
+    def solver_overrides(self) -> dict[str, Any] | None:
+        """The solver_overrides_yaml parameter as PlannerSettings overrides (None: none)."""
         import yaml
-
-        from traj_gen.optimize.planner import PlannerSettings
 
         text = str(self.param("solver_overrides_yaml") or "").strip()
         if not text:
@@ -475,14 +385,14 @@ class PlannerNode(Node):
         overrides = yaml.safe_load(text)
         if not isinstance(overrides, dict):
             raise InvalidRequest("solver_overrides_yaml", "must be a YAML mapping")
-        return PlannerSettings.load(overrides, robot=robot, task=task)
+        return overrides
 
     def _stage_count(self, final_eps: float) -> int:
         try:
             from traj_gen.optimize.ladder import schedule, with_final_eps
-            from traj_gen.optimize.planner import PlannerSettings
+            from traj_gen.planning.planner import PlannerSettings
 
-            cfg = (self.solver_settings() or PlannerSettings.load()).ladder
+            cfg = PlannerSettings.load(self.solver_overrides()).ladder
             return len(schedule(with_final_eps(cfg, float(final_eps) or 1e-4)))
         except Exception:  # a count for feedback only
             return 0

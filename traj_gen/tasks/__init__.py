@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 from traj_gen.errors import InvalidRequest
+from traj_gen.request import PlanRequest
 from traj_gen.tasks.acceleration import Acceleration
 from traj_gen.tasks.deceleration import Deceleration
 from traj_gen.tasks.monopod_hop import MonopodHop
@@ -41,6 +42,14 @@ TASKS: dict[str, Task] = {t.name: t for t in (MonopodHop(), SteadyState(), Accel
                                                  Deceleration(), Turn())}
 
 
+def validate_request(request: PlanRequest) -> PlanRequest:
+    """``request`` checked whole: its own fields, then its task's name and parameters (each
+    InvalidRequest names the bad field and what is allowed)."""
+    request.validate()
+    get_task(request.task).params(request)
+    return request
+
+
 def get_task(name: str) -> Task:
     try:
         return TASKS[name]
@@ -48,4 +57,4 @@ def get_task(name: str) -> Task:
         raise InvalidRequest("task", f"unknown task '{name}'; allowed: {sorted(TASKS)}") from None
 
 
-__all__ = ["TASKS", "Task", "get_task"]
+__all__ = ["TASKS", "Task", "get_task", "validate_request"]

@@ -1,7 +1,7 @@
 """Experiment grids on Dask: every (experiment, seed) of several presets is one task.
 
-    from traj_gen.grid import run_grid
-    from traj_gen.grid_cluster import open_client
+    from traj_gen.experiments.cluster import open_client
+    from traj_gen.experiments.grid import run_grid
     with open_client() as (client, label):           # LocalCluster: one 1-thread worker a core
         summary = run_grid([load_experiment(p) for p in presets], "results", client)
 
@@ -45,22 +45,22 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from traj_gen.request import PlanRequest
-from traj_gen.runner import (
-    Experiment,
-    attach_prerequisites,
+from traj_gen.experiments.presets import Experiment
+from traj_gen.experiments.records import (
     build_index,
     checkpoint_path,
-    find_solved,
+    folder_lookup,
     keep_result,
     kept_failure_line,
-    prerequisite_requests,
     record_from_file,
     recorded_failures,
-    request_key,
     same_problem,
-    solve_seed_trajectory,
 )
+from traj_gen.experiments.seeds import solve_seed_trajectory
+from traj_gen.planning.keys import request_key
+from traj_gen.planning.prerequisites import attach_prerequisites, find_prerequisite, record
+from traj_gen.request import PlanRequest
+from traj_gen.tasks import validate_request
 
 # Packages whose versions decide a solution (or how it was computed), recorded per result.
 PROVENANCE_PACKAGES = ("traj_gen", "casadi", "pyomo", "numpy", "sympy", "dask", "distributed")
@@ -159,18 +159,19 @@ def seed_task(request_data: dict[str, Any], prerequisites: Sequence[TaskResult] 
 
 
 def prerequisite_task(request_data: dict[str, Any]) -> TaskResult:
-    """A prerequisite's own request, solved as ``plan`` solves it (its seeds in turn)."""
+    """A prerequisite's own request, served without a library (its seeds in turn)."""
     from traj_gen.errors import SolveFailed
-    from traj_gen.optimize.planner import plan
-    from traj_gen.progress_format import heartbeat_printer, say, stage_printer
+    from traj_gen.planning.progress import heartbeat_printer, say, stage_printer
+    from traj_gen.planning.serve import serve
 
     request = PlanRequest.from_dict(request_data)
     t0 = time.monotonic()
     on = where_solved()
     label = f"prerequisite {request.task}"
+    printer = stage_printer(label, t0, say)
     try:
-        traj = plan(request, progress=stage_printer(label, t0, say),
-                    heartbeat=heartbeat_printer(label, say))
+        traj = serve(request, progress=lambda stage, _solve: printer(stage),
+                     heartbeat=heartbeat_printer(label, say)).trajectory
     except SolveFailed as exc:
         return TaskResult({"success": False, "message": str(exc), "solved_on": on,
                            "wall_time_s": time.monotonic() - t0})
@@ -257,12 +258,12 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
               for e in experiments}
     # Problems the grid solves as experiments of its own (the ones needing no apex). A bad
     # field is reported now, naming it, not by every worker after the grid has started.
-    by_problem = {(s.request.task, request_key(s.request.validate())): s
-                  for s in states.values() if not prerequisite_requests(s.exp, s.request)}
+    by_problem = {(s.request.task, request_key(validate_request(s.request))): s
+                  for s in states.values() if not s.exp.prerequisites(s.request)}
 
     prereqs: dict[tuple[str, str], _Prereq] = {}
     for st in states.values():
-        for pre in prerequisite_requests(st.exp, st.request):
+        for pre in st.exp.prerequisites(st.request):
             k = (pre.task, request_key(pre))
             if k not in prereqs:
                 prereqs[k] = _find_prerequisite(pre, k[1], out_root, [s.out for s in
@@ -336,18 +337,11 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
 def _find_prerequisite(pre: PlanRequest, key: str, out_root: Path, outs: Sequence[Path],
                        lib: Any) -> _Prereq:
     """Already solved where run_experiment would look (output folders, then the library)?"""
-    from traj_gen.io.library import trajectory_id
-    from traj_gen.tasks.apex import load_trajectory
-
     p = _Prereq(pre, key, f"{pre.task}:{key}")
-    found = find_solved(pre, [out_root, *outs])
+    found = find_prerequisite(pre, lib, lookup=folder_lookup([out_root, *outs]),
+                              log=lambda _text: None)
     if found is not None:
-        p.traj, p.found_at = load_trajectory(found), str(found)
-    elif lib is not None:
-        hit = lib.find(trajectory_id(pre.to_dict())) or lib.find_problem(key, pre.task)
-        traj = load_trajectory(hit) if hit is not None else None
-        if traj is not None and traj.success:
-            p.traj, p.found_at = traj, str(hit)
+        p.traj, p.found_at = found.traj, str(found.path)
     return p
 
 
@@ -434,13 +428,10 @@ def _collect(t: _Task, st: _ExpState, lib: Any) -> dict[str, Any]:
     keep_result(rec, res.traj, t.out_file)  # Trajectory.save: temp file + rename
     if res.traj is not None:
         if lib is not None and res.traj.success:
-            from traj_gen.io.library import trajectory_id
-
             req = PlanRequest.from_dict({k: v for k, v in res.traj.request.items()
                                          if k in PlanRequest.__dataclass_fields__})
-            rec["library_file"] = str(lib.record(
-                res.traj, trajectory_id(req.to_dict()), namespace="/grid",
-                wall_time=rec.get("wall_time_s"), problem_key=request_key(req)))
+            rec["library_file"] = str(record(lib, res.traj, req, namespace="/grid",
+                                             wall_time=rec.get("wall_time_s")))
         if st.prereqs and st.request.extras.get("apex") is None:
             # The index names the apex the seeds were solved from (the first result's).
             st.request = replace(st.request, extras={**st.request.extras,
@@ -463,10 +454,8 @@ def _store_prerequisite(p: _Prereq, out_root: Path, lib: Any, say: Callable[[str
     res.traj.save(path)
     p.found_at = str(path)
     if lib is not None:
-        from traj_gen.io.library import trajectory_id
-
-        lib.record(res.traj, trajectory_id(p.request.to_dict()), namespace="/grid",
-                   wall_time=res.record.get("wall_time_s"), problem_key=p.key)
+        record(lib, res.traj, p.request, namespace="/grid",
+               wall_time=res.record.get("wall_time_s"))
     say(f"prerequisite {p.source}: solved on {res.record['solved_on']['worker'] or 'local'} "
         f"in {res.record['wall_time_s']:.1f} s -> {path}")
 

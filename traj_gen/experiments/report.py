@@ -443,7 +443,7 @@ def experiment_section(folder: str | Path, index: dict[str, Any], sums: dict[int
 def stitched_section(folder: str | Path, out_md: Path) -> list[str]:
     """A stitched long-horizon folder (traj_gen/stitched_runs.py): its segments, joins,
     the sliding-mass fit of its speed (Chapter 5, Figure 5.8), its figures and animation."""
-    from traj_gen.stitched_runs import INDEX
+    from traj_gen.experiments.stitched_runs import INDEX
 
     folder = Path(folder)
     rec = json.loads((folder / INDEX).read_text())
@@ -512,7 +512,7 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
              "speed > 0.05 m/s). Thesis numbers: config/thesis_reference.yaml. The thesis "
              "prints its variance rows in ms without saying whether they are variances or "
              "standard deviations; both are given here.", ""]
-    from traj_gen.stitched_runs import INDEX
+    from traj_gen.experiments.stitched_runs import INDEX
 
     loaded, sections = [], []
     for folder in folders:

@@ -1,4 +1,7 @@
-"""plan(request) -> Trajectory: the one entry point of the optimizer.
+"""plan(request) -> Trajectory: one request's problem built and solved, seed by seed.
+
+Callers answer a request through ``planning.serve``, which calls this after the library and
+the prerequisites; benchmarks and tests call it directly to solve a problem as posed.
 
 request -> robot (model layer) + task -> Problem -> backend.prepare once -> for each seed:
 seed the variables, run the epsilon ladder, extract the Trajectory, verify it independently;
@@ -38,7 +41,7 @@ from traj_gen.optimize.seeding import GaitSeed, seed_problem
 from traj_gen.optimize.settings import solver_settings
 from traj_gen.optimize.verify import VerifyTolerances, failure_summary, verify_trajectory
 from traj_gen.request import PlanRequest
-from traj_gen.tasks import get_task
+from traj_gen.tasks import get_task, validate_request
 from traj_gen.trajectory import StageStats, Trajectory
 
 
@@ -149,7 +152,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     from traj_gen.optimize.backends import ModelIndex, get_backend
     from traj_gen.optimize.problem_size import problem_size
 
-    request.validate()
+    validate_request(request)
     settings = settings or PlannerSettings.load(robot=request.robot, task=request.task)
     cfg = LadderConfig(**{**settings.ladder.__dict__, "final_eps": request.final_eps})
     t_start = time.monotonic()

@@ -10,7 +10,7 @@
 A PRESET is a file (config/experiments/biped_steady_2ms.yaml) or its name (biped_steady_2ms).
 Every (preset, seed) is a Dask task (traj_gen/grid.py); experiment X lands in DIR/X/. Hooked
 into traj_gen/cli.py (``_parser``: ``add_run_subparser(sub)``, ``add_report_subparser(sub)``);
-``python -m traj_gen.experiments_cli run ...`` works the same.
+``python -m traj_gen.experiments.cli run ...`` works the same.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def add_stitch_subparser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def cmd_stitch(args: argparse.Namespace) -> int:
-    from traj_gen.stitched_runs import stitch_runs
+    from traj_gen.experiments.stitched_runs import stitch_runs
 
     rec = stitch_runs(args.dirs, args.out, animation=not args.no_animation,
                       join_tolerance=args.join_tolerance)
@@ -95,9 +95,9 @@ def cmd_stitch(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from traj_gen.grid import run_grid
-    from traj_gen.grid_cluster import load_config, open_client, slurm_cluster
-    from traj_gen.runner import load_experiment, prerequisite_requests
+    from traj_gen.experiments.cluster import load_config, open_client, slurm_cluster
+    from traj_gen.experiments.grid import run_grid
+    from traj_gen.experiments.presets import load_experiment
 
     if args.job_script:
         if args.cluster != "slurm":
@@ -116,7 +116,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for preset in args.presets:
         exp = load_experiment(preset)
         exp.request = replace(exp.request, **changes)
-        if args.apex_from and prerequisite_requests(exp, exp.request):
+        if args.apex_from and exp.prerequisites():
             exp.request = replace(exp.request, extras={**exp.request.extras,
                                                        "apex_from": args.apex_from})
         experiments.append(exp)
@@ -130,7 +130,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from traj_gen.report import write_report
+    from traj_gen.experiments.report import write_report
 
     path = write_report(args.dirs, args.out, plots=not args.no_plots,
                         command=" ".join(["traj-gen", *sys.argv[1:]]) if sys.argv else "")

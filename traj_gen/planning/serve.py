@@ -1,0 +1,170 @@
+"""serve(request, library): the one way a request is answered.
+
+Every caller goes through it: ``traj-gen plan``, the planner node, and every seed of an
+experiment (local or on the Dask grid). In order:
+
+1. validate the request (``prerequisites.pending``: every field but an apex still to come);
+2. resolve its prerequisites (the steady-state gait of a turn): from the library, else
+   solved here with the same progress, stop and time limit, and recorded into the library;
+3. look the request itself up in the library by its trajectory id (``use_library``);
+4. solve it with ``plan``, going on from its stage checkpoint when one holds this problem
+   (the library's, or the caller's ``checkpoint``);
+5. record it into the library, and drop the checkpoint.
+
+Without a library (an experiment's seeds: their folder is the store), steps 3 and 5 are
+skipped and a prerequisite must already be attached. The caller keeps only its own concerns:
+the node its goals, queue, feedback and publishing; the experiments their folders.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from traj_gen.errors import Cancelled, SolveFailed
+from traj_gen.io.library import Library, trajectory_id
+from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info
+from traj_gen.io.messages import trajectory_records
+from traj_gen.planning import prerequisites
+from traj_gen.planning.planner import PlannerSettings, plan
+from traj_gen.request import PlanRequest
+from traj_gen.trajectory import StageStats, Trajectory
+
+# progress(stage, solve): solve = the requested task, or "prerequisite steady-state".
+Progress = Callable[[StageStats, str], None]
+
+
+@dataclass
+class Served:
+    trajectory: Trajectory
+    trajectory_id: str
+    path: Path | None  # the library file it was found in or recorded to
+    from_library: bool  # found there: nothing was solved
+    note: str  # where the apex came from, and whether a stopped solve was gone on from
+    stamp_ns: int  # the recording's stamp
+    records: list  # the recorded messages (io/messages.py), to publish as they are
+
+
+def serve(request: PlanRequest, library: Library | None = None, *,
+          progress: Progress | None = None, heartbeat: Callable[[Any], None] | None = None,
+          should_stop: Callable[[], bool] | None = None,
+          solver_overrides: dict[str, Any] | None = None, use_library: bool = True,
+          checkpoint: str | Path | None = None, gait: Trajectory | None = None,
+          started: float | None = None, namespace: str = "/planner",
+          log: Callable[[str], None] = print) -> Served:
+    """Answer ``request`` (module docstring). Raises InvalidRequest, Cancelled or SolveFailed,
+    whose message says which solve (the request's, or its prerequisite's) it was.
+
+    ``started`` (monotonic s): when the request's time limit began, if before now (a request
+    that waited in a queue); the time limit covers the prerequisite solve too.
+    ``solver_overrides``: PlannerSettings overrides (config/solver.yaml's sections), applied
+    to the request and to its prerequisite, each with its own robot's and task's settings.
+    ``checkpoint``: the stage checkpoint file; default the library's for this request.
+    ``gait``: the steady-state gait of the apex, held in memory (plan's ``gait``).
+    ``use_library=False`` always solves, and still records.
+    """
+    now = time.monotonic()
+    started = now if started is None else min(started, now)
+    pres = prerequisites.pending(request)
+    deadline = started + request.time_limit if request.time_limit > 0 else None
+    stop = should_stop or (lambda: False)
+    solving = {"label": request.task}  # which solve an error or a stage belongs to
+    iterations = {"n": 0}
+
+    def stopping() -> bool:
+        return stop() or (deadline is not None and time.monotonic() > deadline + 1.0)
+
+    def on_stage(stage: StageStats) -> None:
+        if solving["label"] == request.task:  # a prerequisite's are in its own recording
+            iterations["n"] += int(stage.iterations)
+        if progress is not None:
+            progress(stage, solving["label"])
+
+    def solve(req: PlanRequest, checkpoint: str | Path | None = None) -> Trajectory:
+        settings = None if not solver_overrides else \
+            PlannerSettings.load(solver_overrides, robot=req.robot, task=req.task)
+        return plan(_time_left(req, deadline), progress=on_stage, should_stop=stopping,
+                    settings=settings, heartbeat=heartbeat, checkpoint=checkpoint,
+                    gait=gait if req is request else None)
+
+    def solve_prerequisite(pre: PlanRequest) -> Trajectory:
+        solving["label"] = prerequisites.solve_label(pre)
+        try:
+            return solve(pre)
+        finally:
+            solving["label"] = request.task
+
+    note = prerequisites.apex_note(request)
+    if pres:
+        if library is None:
+            raise SolveFailed(f"{request.task}: its prerequisite "
+                              f"{prerequisites.solve_label(pres[0])} is not attached and "
+                              "there is no library to resolve it in")
+        try:
+            resolved = prerequisites.resolve(request, pres, library, solve_prerequisite,
+                                             log=log, namespace=namespace,
+                                             use_library=use_library)
+        except Cancelled as exc:
+            raise Cancelled(f"{exc} ({solving['label']})") from exc
+        except SolveFailed as exc:
+            raise SolveFailed(f"{solving['label']}: {exc}", exc.attempts, exc.timings,
+                              exc.problem_size) from exc
+        request, note = resolved.request, resolved.note
+        if deadline is not None and time.monotonic() >= deadline:
+            raise SolveFailed(f"time_limit: {request.time_limit:g} s used up by the "
+                              f"prerequisite ({note}); ask again (it is in the library now) "
+                              "or give a longer time_limit")
+
+    tid = trajectory_id(request.to_dict())
+    if library is not None and use_library:
+        found = library.find(tid)
+        if found is not None:
+            try:
+                traj, info = read_trajectory_with_info(found)
+            except McapReadError as exc:
+                log(f"library file unreadable, solving again: {exc}")
+            else:
+                stamp = int(info.get("stamp_ns", 0)) or time.time_ns()
+                return Served(traj, tid, found, True, note, stamp,
+                              trajectory_records(traj, stamp, namespace, tid, None))
+
+    # A canceled, timed-out or crashed solve leaves its last solved stage in the checkpoint;
+    # the same request (time_limit is not part of the id) goes on from it.
+    if checkpoint is None and library is not None and use_library:
+        checkpoint = library.checkpoint_path(request.task, tid)
+    after = f" ({note})" if pres else ""  # the prerequisite stays recorded for next time
+    try:
+        traj = solve(request, checkpoint)
+    except Cancelled as exc:
+        raise Cancelled(f"{exc}{after}") from exc
+    except SolveFailed as exc:
+        raise SolveFailed(f"{exc}{after}", exc.attempts, exc.timings,
+                          exc.problem_size) from exc
+    wall = time.monotonic() - started
+    traj.request = {**traj.request, "wall_time": wall, "iterations_all_seeds": iterations["n"]}
+    resumed = (traj.request.get("checkpoint") or {}).get("resumed_after_stage")
+    if resumed is not None:
+        note = "; ".join(filter(None, [note, f"went on after stage {resumed} of a stopped "
+                                       "solve of the same request"]))
+    stamp = time.time_ns()
+    records = trajectory_records(traj, stamp, namespace, tid, wall) if library else []
+    path = None
+    if library is not None:
+        path = prerequisites.record(library, traj, request, namespace=namespace,
+                                    wall_time=wall, stamp_ns=stamp, records=records)
+        if checkpoint is not None:
+            Path(checkpoint).unlink(missing_ok=True)
+    return Served(traj, tid, path, False, note, stamp, records)
+
+
+def _time_left(request: PlanRequest, deadline: float | None) -> PlanRequest:
+    """``request`` with what is left of its time limit (not part of its id)."""
+    if deadline is None:
+        return request
+    left = deadline - time.monotonic()
+    if left <= 0:
+        raise SolveFailed(f"time_limit: {request.time_limit:g} s used up before the solve")
+    return replace(request, time_limit=left)
