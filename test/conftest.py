@@ -5,7 +5,8 @@ import os
 
 import pytest
 
-# Bundled BLAS/MUMPS threads spin on 2 cores (prototype finding 7); set before numpy loads.
+# Bundled BLAS/MUMPS threads spin on 2 cores (80 % system time; single threads ran ~20 %
+# faster and repeatable); set before numpy loads.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 # Keep DDS discovery on this machine and away from other test runs' graphs.
@@ -93,7 +94,7 @@ def biped():
 
 @pytest.fixture(scope="session")
 def steady(biped, tmp_path_factory):
-    from biped_cases import request
+    from helpers import request
 
     from traj_gen.planning.planner import plan
 
@@ -103,7 +104,7 @@ def steady(biped, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def apex_extras(steady):
-    from biped_cases import request
+    from helpers import request
 
     from traj_gen.planning.keys import request_key
     from traj_gen.tasks.apex import apex_state
@@ -117,7 +118,7 @@ def apex_extras(steady):
 
 @pytest.fixture(scope="session")
 def accel(biped, steady, apex_extras, tmp_path_factory):
-    from biped_cases import plan_task
+    from helpers import plan_task
 
     # With its gait, as the grid plans it: the ramp seed. From the line, with the warm
     # monotone torque stages, it took 925 iterations at this N; from the ramp 717.
@@ -127,7 +128,7 @@ def accel(biped, steady, apex_extras, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def decel(biped, apex_extras, tmp_path_factory):
-    from biped_cases import plan_task
+    from helpers import plan_task
 
     return _once_per_run(tmp_path_factory, "decel",
                          lambda: plan_task(biped, "deceleration", apex_extras))
@@ -146,7 +147,7 @@ def planned_turn(biped, steady, apex_extras, tmp_path_factory):
         try:
             import rclpy  # noqa: F401
         except ImportError:
-            from biped_cases import plan_task
+            from helpers import plan_task
 
             return SimpleNamespace(
                 trajectory=plan_task(biped, "turn", apex_extras, turn_angle=45.0))

@@ -77,7 +77,7 @@ def test_headings_unwrap_and_ignore_rest():
 
 def test_requested_right_turn_is_psi_decreasing():
     """turn_angle > 0 is a right turn (psi decreasing), as in PlanRequest and the thesis."""
-    from test_stitch import segment
+    from helpers import segment
 
     from traj_gen.analysis.turning import trajectory_turn
 
@@ -95,7 +95,7 @@ def test_heading_figure_draws_the_tables_numbers():
     and overshoots by 5 deg. (A figure drawn before the right-turn sign was fixed put the
     final heading at +45 deg and labelled a 49.7 deg "undershoot" that the table gave as
     34.6 deg.)"""
-    from test_stitch import segment
+    from helpers import segment
 
     from traj_gen.analysis import summarize
     from traj_gen.analysis.plots import heading_figure

@@ -129,7 +129,8 @@ def test_converter_reproduces_pyomo_values() -> None:
 
 def test_converter_memo_survives_temporary_bodies() -> None:
     """Bodies built on access (both sides variable) are temporaries: converting many of them
-    must not alias a recycled id to an earlier sub-expression (trap 6)."""
+    must not alias a recycled id to an earlier sub-expression (Pyomo builds temporary
+    bodies on access)."""
     m = pe.ConcreteModel()
     m.I = pe.RangeSet(0, 199)
     m.x = pe.Var(m.I, initialize=lambda _, i: 0.01 * i)

@@ -1,4 +1,4 @@
-"""bench/report.py's targets of issue 11 from hand-made job records (no solves).
+"""bench/report.py's targets from hand-made job records (no solves).
 
 The speedup over a settings variant is the median over the seeds both solved of variant
 time / today's time, and success is compared on the variant's seeds only.

@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from synthetic_steady import WEIGHT, steady_like
+from helpers import WEIGHT, steady_like
 
 from traj_gen.analysis import summarize
 from traj_gen.analysis.foot_load import TWO_FOOTED_SHARE, foot_load_summary, foot_loads
@@ -75,7 +75,7 @@ def test_summarize_has_the_foot_load_section(biped):
 
 
 def _experiment(folder, seeds: dict[int, dict | None]) -> None:
-    """An experiment folder as traj_gen.runner writes it: results.json + seed_<k>.npz."""
+    """An experiment folder as traj-gen run writes it: results.json + seed_<k>.npz."""
     folder.mkdir(parents=True)
     records = []
     for seed, shares in seeds.items():

@@ -36,21 +36,35 @@ def graph():
     spinner.join(timeout=5)
 
 
-def test_interfaces_have_the_documented_fields():
-    req = PlanRequest()
-    assert PlanRequest.TASK_MONOPOD_HOP == "monopod-hop"
-    assert PlanRequest.FRICTION_PYRAMID == "pyramid"
-    for field in ("robot", "task", "target_speed", "turn_angle", "friction", "mu", "nodes",
-                  "seeds", "final_eps", "time_limit", "backend"):
-        assert hasattr(req, field), field
-    response = PlanTrajectory.Response()
-    for field in ("success", "message", "trajectory_id", "mcap_path", "stats"):
-        assert hasattr(response, field), field
-    assert hasattr(response.stats, "stages") and hasattr(response.stats, "variables")
-    assert hasattr(PlanAction.Feedback().stage, "constraint_violation")
-    assert hasattr(StitchTrajectories.Request(), "segments")
+def _constants(msg_class, prefix: str) -> set[str]:
+    return {getattr(msg_class, n) for n in dir(msg_class) if n.startswith(prefix)}
+
+
+def test_message_constants_are_the_core_registries():
+    # A task or friction model added to the core without its constant (or the reverse) fails.
+    from traj_gen.request import FRICTION_NAMES
+    from traj_gen.tasks import TASKS
+
+    assert _constants(PlanRequest, "TASK_") == set(TASKS)
+    assert _constants(PlanRequest, "FRICTION_") == set(FRICTION_NAMES)
+
+
+def test_a_request_message_reaches_the_core_request_field_by_field():
+    from traj_gen.request import PlanRequest as CoreRequest
+    from traj_gen.ros.convert import request_from_message
+
+    msg = PlanRequest(robot="biped", task=PlanRequest.TASK_TURN, target_speed=2.0,
+                      turn_angle=-45.0, friction=PlanRequest.FRICTION_PYRAMID, mu=1.0,
+                      nodes=30, seeds=[3, 4], final_eps=1e-3, time_limit=60.0,
+                      backend="casadi", extra_yaml="{final_velocity: heading}")
+    core = CoreRequest.from_dict(request_from_message(msg))
+    assert core == CoreRequest(robot="biped", task="turn", target_speed=2.0, turn_angle=-45.0,
+                               friction="pyramid", mu=1.0, nodes=30, seeds=[3, 4],
+                               final_eps=1e-3, time_limit=60.0, backend="casadi",
+                               extras={"final_velocity": "heading"})
     states = ContactStates(contacts=[ContactState(foot="left_foot", in_contact=True)])
-    assert states.contacts[0].foot == "left_foot"
+    assert states.contacts[0].foot == "left_foot" and states.contacts[0].in_contact
+    assert StitchTrajectories.Request().segments == []
 
 
 def test_service_round_trip_between_two_nodes(graph):

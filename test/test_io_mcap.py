@@ -6,8 +6,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from helpers import RADAU, fake_hop
 from mcap.reader import make_reader
-from test_io_fixtures import RADAU, fake_hop
 
 from traj_gen.io import messages
 from traj_gen.io.library import Library, trajectory_id
@@ -267,3 +267,12 @@ def test_library_ids_are_stable_and_ignore_the_time_limit(tmp_path):
     path = write_trajectory(lib.path_for("monopod-hop", tid), fake_hop(), STAMP)
     lib.add(tid, path, {"task": "monopod-hop"})
     assert lib.find(tid) == path and lib.index()[tid]["file"] == path.name
+
+
+def test_fake_hop_follows_the_sampling_convention():
+    traj = fake_hop()
+    assert traj.q.shape == (1 + 3 * 12, 8)
+    assert np.all(np.diff(traj.t) > 0)
+    assert traj.t[3] == traj.node_times[1]
+    assert traj.in_contact[0, 0] and not traj.in_contact[6, 0]
+    assert traj.success

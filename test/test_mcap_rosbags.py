@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections import Counter
 
 import pytest
-from test_io_fixtures import fake_hop
+from helpers import fake_hop
 
 from traj_gen.io.mcap_io import iter_raw, write_trajectory
 

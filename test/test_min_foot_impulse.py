@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pyomo.environ as pe
 import pytest
-from synthetic_steady import WEIGHT, steady_like
+from helpers import WEIGHT, steady_like
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.optimize.impulse import ImpulseFloor, floor_violation

@@ -1,4 +1,4 @@
-"""One request's apex prerequisite (traj_gen/prerequisites.py) and `traj-gen plan` using it.
+"""One request's apex prerequisite (planning/prerequisites.py) and `traj-gen plan` using it.
 
 No solve of its own: the session's steady-state gait (conftest.py) is what the library holds
 or what a stand-in solver returns; the real node solve is in test_ros_prerequisites.py.
@@ -13,7 +13,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pytest
-from biped_cases import FINAL_EPS, SEEDS, SPEED, N, request
+from helpers import FINAL_EPS, SEEDS, SPEED, N, request
 
 from traj_gen.cli import main
 from traj_gen.errors import InvalidRequest

@@ -22,8 +22,17 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 SEED_FILES = sorted(RESULTS.glob("**/seed_*.npz"))
 
 
-def test_results_have_committed_trajectories():
-    assert SEED_FILES, f"no seed_*.npz under {RESULTS}"
+def test_every_results_index_names_its_committed_seeds_and_optimum():
+    indexes = sorted(RESULTS.glob("*_runs/*/results.json"))
+    assert indexes and SEED_FILES, f"no committed runs under {RESULTS}"
+    for index_path in indexes:
+        index = json.loads(index_path.read_text())
+        named = {r["file"] for r in index["seeds"] if r.get("file")}
+        assert named == {p.name for p in index_path.parent.glob("seed_*.npz")}, index_path
+        solved = [r for r in index["seeds"] if r["success"]]
+        best = min(solved, key=lambda r: r["objective"])["file"] if solved else None
+        assert index["optimum_file"] == best, index_path
+        assert index["success_count"] == len(solved), index_path
 
 
 @pytest.mark.parametrize("path", SEED_FILES, ids=lambda p: str(p.relative_to(RESULTS)))

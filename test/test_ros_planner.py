@@ -13,61 +13,16 @@ from pathlib import Path
 import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is installed by scripts/bootstrap.sh")
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
+from helpers import Graph, fake_hop, hop_request, record_and_deliver, wait_for  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
-from test_io_fixtures import fake_hop  # noqa: E402
 from traj_gen_msgs.msg import ContactStates, SolveStats  # noqa: E402
-from traj_gen_msgs.srv import PlanTrajectory  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory  # noqa: E402
 
 from traj_gen.io.library import trajectory_id  # noqa: E402
 from traj_gen.io.mcap_io import iter_raw, read_records, read_trajectory  # noqa: E402
 from traj_gen.ros import convert  # noqa: E402
-from traj_gen.ros.planner_node import PlannerNode  # noqa: E402
-from traj_gen.ros.publishing import GRF_QOS, LATCHED_QOS  # noqa: E402
+from traj_gen.ros.publishing import GRF_QOS  # noqa: E402
 from traj_gen.ros.solve_queue import Job  # noqa: E402
-
-
-class Graph:
-    def __init__(self, library: Path, **params) -> None:
-        """A planner node (``params``: more of its parameters) and a client node."""
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
-        self.planner = PlannerNode(context=self.context, parameter_overrides=[
-            Parameter("library_folder", value=str(library)),
-            Parameter("animate", value=False),
-            *(Parameter(k, value=v) for k, v in params.items())])
-        self.client_node = Node("test_client", context=self.context)
-        for node in (self.planner, self.client_node):
-            self.executor.add_node(node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-        self.plan = self.client_node.create_client(PlanTrajectory, "/planner/plan")
-        assert self.plan.wait_for_service(timeout_sec=10.0)
-
-    def call(self, client, request, timeout: float = 60.0):
-        future = client.call_async(request)
-        deadline = time.monotonic() + timeout
-        while not future.done() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert future.done(), "no answer in time"
-        return future.result()
-
-    def subscribe(self, msg_type, topic: str, qos=LATCHED_QOS) -> list:
-        got: list = []
-        self.client_node.create_subscription(msg_type, topic, got.append, qos)
-        return got
-
-    def close(self) -> None:
-        self.planner.shutdown()
-        self.executor.shutdown()
-        self.planner.destroy_node()
-        self.client_node.destroy_node()
-        rclpy.shutdown(context=self.context)
-        self.thread.join(timeout=5)
 
 
 @pytest.fixture
@@ -77,28 +32,10 @@ def graph(tmp_path):
     g.close()
 
 
-def wait_for(items: list, count: int = 1, timeout: float = 10.0) -> list:
-    deadline = time.monotonic() + timeout
-    while len(items) < count and time.monotonic() < deadline:
-        time.sleep(0.02)
-    return items
-
-
-def hop_request(**fields) -> PlanTrajectory.Request:
-    req = PlanTrajectory.Request()
-    req.request.robot = "monopod"
-    req.request.task = "monopod-hop"
-    req.request.nodes = 12
-    req.request.seeds = [1]
-    for k, v in fields.items():
-        setattr(req.request, k, v)
-    return req
-
-
 def test_published_solution_equals_the_recording(graph, tmp_path):
     traj = fake_hop()
-    outcome = graph.planner.deliver(traj, "0123456789abcdef", tmp_path / "library" / "x.mcap",
-                                    None, served=False)
+    outcome = record_and_deliver(graph.planner, traj, "0123456789abcdef",
+                                 tmp_path / "library" / "x.mcap")
     assert outcome.success
     joint = wait_for(graph.subscribe(JointTrajectory, "/planner/joint_trajectory"))
     base = wait_for(graph.subscribe(MultiDOFJointTrajectory, "/planner/base_trajectory"))
@@ -127,7 +64,7 @@ def test_a_repeated_request_is_served_from_the_library(graph, tmp_path):
     request = graph.planner.build_request(req.request)
     tid = trajectory_id(request.to_dict())
     path = graph.planner.library.path_for(request.task, tid)
-    graph.planner.deliver(fake_hop(), tid, path, None, served=False)
+    graph.planner.library.record(fake_hop(), tid, path)
     joint = graph.subscribe(JointTrajectory, "/planner/joint_trajectory")
     response = graph.call(graph.plan, req, timeout=20.0)
     assert response.success, response.message
@@ -160,8 +97,7 @@ def test_bad_input_gets_a_clear_error_and_the_node_keeps_serving(graph):
     req = hop_request()
     request = graph.planner.build_request(req.request)
     tid = trajectory_id(request.to_dict())
-    graph.planner.deliver(fake_hop(), tid, graph.planner.library.path_for(request.task, tid),
-                          None, served=False)
+    graph.planner.library.record(fake_hop(), tid)
     assert graph.call(graph.plan, req, timeout=20.0).success
 
 
@@ -177,8 +113,7 @@ def test_a_service_request_waits_its_turn_within_its_time_limit(graph):
     req = hop_request()
     request = graph.planner.build_request(req.request)
     tid = trajectory_id(request.to_dict())
-    graph.planner.deliver(fake_hop(), tid, graph.planner.library.path_for(request.task, tid),
-                          None, served=False)
+    graph.planner.library.record(fake_hop(), tid)
 
     release = _occupy(graph.planner)
     try:

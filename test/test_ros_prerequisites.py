@@ -20,9 +20,8 @@ import pytest
 rclpy = pytest.importorskip("rclpy", reason="rclpy is installed by scripts/bootstrap.sh")
 
 from action_msgs.msg import GoalStatus  # noqa: E402
-from biped_cases import FINAL_EPS, SEEDS, SPEED, N, request  # noqa: E402
+from helpers import FINAL_EPS, SEEDS, SPEED, Graph, N, request, wait_for  # noqa: E402  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
-from test_ros_planner import Graph, wait_for  # noqa: E402
 from traj_gen_msgs.action import PlanTrajectory as PlanAction  # noqa: E402
 from traj_gen_msgs.srv import PlanTrajectory  # noqa: E402
 

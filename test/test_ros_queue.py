@@ -15,9 +15,9 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is installed by scripts/bootstrap.sh")
 from action_msgs.msg import GoalStatus  # noqa: E402
+from helpers import Graph, hop_request  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from test_ros_planner import Graph, hop_request  # noqa: E402
 from traj_gen_msgs.action import PlanTrajectory as PlanAction  # noqa: E402
 
 from traj_gen.io.mcap_io import read_trajectory  # noqa: E402

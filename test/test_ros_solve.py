@@ -12,9 +12,9 @@ if not hasattr(model, "load_robot"):
     pytest.skip("traj_gen.model.load_robot has not landed", allow_module_level=True)
 
 from action_msgs.msg import GoalStatus  # noqa: E402
+from helpers import Graph, hop_request, wait_for  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
-from test_ros_planner import Graph, hop_request, wait_for  # noqa: E402
 from traj_gen_msgs.action import PlanTrajectory as PlanAction  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 

@@ -17,8 +17,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is installed by scripts/bootstrap.sh")
 pytest.importorskip("tf2_msgs.msg", reason="tf2_msgs is built by scripts/bootstrap.sh")
-from test_io_fixtures import fake_hop  # noqa: E402
-from test_ros_planner import Graph, wait_for  # noqa: E402
+from helpers import Graph, fake_hop, record_and_deliver, wait_for  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
 from traj_gen.ros.publishing import LATCHED_QOS, STREAM_QOS  # noqa: E402
@@ -69,8 +68,8 @@ def test_subscriber_receives_tf_live_from_the_planner(graph, tmp_path):
     time.sleep(0.5)  # let the subscription match (volatile: nothing is resent)
 
     traj = fake_hop()
-    outcome = graph.planner.deliver(traj, "0123456789abcdef", tmp_path / "library" / "x.mcap",
-                                    None, served=False)
+    outcome = record_and_deliver(graph.planner, traj, "0123456789abcdef",
+                                 tmp_path / "library" / "x.mcap")
     assert outcome.success
     wait_for(tf, len(traj.t), timeout=15.0)
     assert len(tf) == len(traj.t)  # one per sample, played at the trajectory's pace

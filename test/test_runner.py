@@ -23,7 +23,7 @@ import pytest
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from biped_cases import FINAL_EPS, N
+from helpers import FINAL_EPS, N
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.experiments.presets import Experiment, load_experiment

@@ -2,41 +2,10 @@
 
 import numpy as np
 import pytest
+from helpers import MONOPOD, segment
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.stitch import stitch
-from traj_gen.trajectory import Trajectory
-
-COORDS = ("x", "y", "z", "phi", "theta", "psi", "theta_hip", "theta_knee")
-
-
-def segment(task: str, nodes: int, speed: float, turn: float = 0.0, dt: float = 0.02) -> Trajectory:
-    """Base moving at ``speed`` along its heading, which eases from 0 to ``turn`` (smoothstep).
-
-    Starts at the origin with heading 0, as every planned segment does in its own frame.
-    """
-    m = 1 + 3 * nodes
-    t = np.linspace(0.0, nodes * dt, m)
-    s = t / t[-1]
-    psi = turn * (3 * s**2 - 2 * s**3)
-    dpsi = turn * (6 * s - 6 * s**2) / t[-1]
-    q = np.zeros((m, len(COORDS)))
-    dq = np.zeros_like(q)
-    q[:, 2] = 0.5
-    q[:, 5] = psi
-    dq[:, 5] = dpsi
-    dq[:, 0], dq[:, 1] = speed * np.cos(psi), speed * np.sin(psi)
-    # Positions by trapezoidal integration of the velocity, starting at the origin.
-    for axis in (0, 1):
-        q[1:, axis] = np.cumsum(0.5 * (dq[1:, axis] + dq[:-1, axis]) * np.diff(t))
-    grf = np.zeros((nodes, 1, 3))
-    grf[:, 0, 0] = 1.0  # a push along the local x axis: must rotate with the segment
-    return Trajectory(
-        robot="monopod", task=task, coordinates=COORDS, joints=("hip", "knee"), feet=("foot",),
-        t=t, q=q, dq=dq, ddq=np.zeros_like(q), node_times=t[::3], tau=np.zeros((nodes, 2)),
-        grf=grf, in_contact=np.zeros((nodes, 1), bool), slipping=np.zeros((nodes, 1), bool),
-        verification={"passed": True},
-    )
 
 
 def test_turn_then_straight_continues_along_the_new_heading():
@@ -44,7 +13,7 @@ def test_turn_then_straight_continues_along_the_new_heading():
     parts = [segment("steady", 10, 2.0), segment("turn", 20, 2.0, turn), segment("steady", 10, 2.0)]
     whole = stitch(parts)
     assert whole.n_nodes == 40
-    assert whole.q.shape == (1 + 3 * 40, len(COORDS))
+    assert whole.q.shape == (1 + 3 * 40, len(MONOPOD))
     assert np.all(np.diff(whole.t) > 0), "time must increase strictly across joins"
     assert whole.duration == pytest.approx(sum(p.duration for p in parts))
     # The last segment is rotated by the turn: heading and velocity direction both at -45 deg.

@@ -18,7 +18,7 @@ import pytest
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from biped_cases import SPEED, request
+from helpers import SPEED, request
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.request import PlanRequest

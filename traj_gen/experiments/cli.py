@@ -8,7 +8,7 @@
     traj-gen stitch DIR... --out DIR [--join-tolerance TOL] [--no-animation]
 
 A PRESET is a file (config/experiments/biped_steady_2ms.yaml) or its name (biped_steady_2ms).
-Every (preset, seed) is a Dask task (traj_gen/grid.py); experiment X lands in DIR/X/. Hooked
+Every (preset, seed) is a Dask task (experiments/grid.py); experiment X lands in DIR/X/. Hooked
 into traj_gen/cli.py (``_parser``: ``add_run_subparser(sub)``, ``add_report_subparser(sub)``);
 ``python -m traj_gen.experiments.cli run ...`` works the same.
 """
@@ -72,7 +72,7 @@ def add_report_subparser(subparsers: Any) -> argparse.ArgumentParser:
 def add_stitch_subparser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser("stitch", help="stitch the optima of experiment folders into "
                               "one long horizon; a steady-state folder gives the seed its "
-                              "neighbours' apex came from (traj_gen/stitched_runs.py)")
+                              "neighbours' apex came from (experiments/stitched_runs.py)")
     p.add_argument("dirs", nargs="+", help="experiment folders (with results.json), in order")
     p.add_argument("--out", required=True, help="folder to write stitched.npz/.json into")
     p.add_argument("--join-tolerance", type=float, help="max state gap at a join (SI)")

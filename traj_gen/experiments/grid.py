@@ -7,7 +7,7 @@
 
 The graph (thesis grid: 24 biped presets x 5 seeds, plus the monopod study):
 
-* a **seed task** per (experiment, seed) runs that seed's epsilon ladder (``runner``'s
+* a **seed task** per (experiment, seed) runs that seed's epsilon ladder (seeds.py's
   ``solve_seed_trajectory``, the same step ``run_experiment`` runs) and returns its record and
   Trajectory to the client;
 * a **prerequisite** (the steady-state apex that acceleration, deceleration and turn need) is
@@ -135,7 +135,7 @@ def seed_task(request_data: dict[str, Any], prerequisites: Sequence[TaskResult] 
               sources: Sequence[str] = (), checkpoint: str | None = None) -> TaskResult:
     """One seed's ladder; ``prerequisites`` (results of the graph's prerequisite nodes) give
     the apex first. A failed prerequisite fails the seed at once, with its reason.
-    ``checkpoint``: the seed's stage checkpoint (runner.checkpoint_path), on a file system
+    ``checkpoint``: the seed's stage checkpoint (records.checkpoint_path), on a file system
     the worker shares with the controller; a worker that cannot write it solves on."""
     request = PlanRequest.from_dict(request_data)
     failed = [(src, p) for src, p in zip(sources, prerequisites, strict=True) if not p.ok]

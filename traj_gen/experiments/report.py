@@ -1,6 +1,6 @@
 """``traj-gen report``: a markdown report of experiment folders, thesis-style, beside the thesis.
 
-For each folder (written by traj_gen/runner.py: results.json + seed_<k>.npz) it lists
+For each folder (written by traj-gen run: results.json + seed_<k>.npz) it lists
     * the seeds: success, final objective, trajectory duration, ladder iterations and wall
       time of every seed on this machine, and the optimum (lowest objective);
     * the Table 6.1 / 6.2 statistics over the *successful* seeds: mean and variance (ms^2)
@@ -283,7 +283,7 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
              "when loaded, without the 1 cm band; docs/analysis.md), against the same thesis "
              "columns.", "",
              "Seeds are seeded by the random line (`line`, the thesis's random start) or, "
-             "since the thirteenth session, the turns by their apex's gait (`gait`; "
+             "since 2026-12-18, the turns by their apex's gait (`gait`; "
              "docs/formulation.md, \"Seeding\"); the count of each is beside the seeds.", "",
              "| experiment | seeds solved / tried | duration | air | contact | slip | "
              "slip share [% of contact] | overshoot [deg] | contact by load | "
@@ -441,7 +441,7 @@ def experiment_section(folder: str | Path, index: dict[str, Any], sums: dict[int
 
 
 def stitched_section(folder: str | Path, out_md: Path) -> list[str]:
-    """A stitched long-horizon folder (traj_gen/stitched_runs.py): its segments, joins,
+    """A stitched long-horizon folder (experiments/stitched_runs.py): its segments, joins,
     the sliding-mass fit of its speed (Chapter 5, Figure 5.8), its figures and animation."""
     from traj_gen.experiments.stitched_runs import INDEX
 
@@ -449,7 +449,7 @@ def stitched_section(folder: str | Path, out_md: Path) -> list[str]:
     rec = json.loads((folder / INDEX).read_text())
     summary = rec["summary"]
     lines = [f"## {folder.name}", "",
-             f"Stitched by `traj-gen stitch` (traj_gen/stitched_runs.py) from "
+             f"Stitched by `traj-gen stitch` (traj_gen/experiments/stitched_runs.py) from "
              f"{len(rec['segments'])} experiments (each one's optimum; a steady state the seed "
              "its neighbours' apex came from), "
              f"{1e3 * rec['duration_s']:.0f} ms in all; "
@@ -505,7 +505,7 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
     refs = thesis_reference()
     robots: dict[str, Any] = {}
     lines = ["# Biped experiments: thesis Chapters 5 and 6", "",
-             "Written by `traj-gen report` (traj_gen/report.py)"
+             "Written by `traj-gen report` (traj_gen/experiments/report.py)"
              + (f": `{command}`" if command else "") + ".",
              "Durations, air, contact and slip times use the analysis layer's definitions "
              "(docs/analysis.md: contact = loaded or foot <= 1 cm; slip = loaded and foot "

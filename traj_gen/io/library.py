@@ -69,9 +69,9 @@ class Library:
         return matches[0] if matches else None
 
     def find_problem(self, problem_key: str, task: str) -> Path | None:
-        """A file whose index entry records ``problem_key`` (traj_gen.runner.request_key: the
+        """A file whose index entry records ``problem_key`` (planning.keys.request_key: the
         same problem, whatever seeds or spelling of defaults solved it); of several, the one
-        with the lowest final objective, as the runner's optimum. Only entries written with
+        with the lowest final objective, as an experiment's optimum. Only entries written with
         a key are found (the index is rebuilt from the files without one)."""
         hits = []
         for tid, entry in self.index().items():
@@ -89,7 +89,7 @@ class Library:
                wall_time: float | None = None, records: list | None = None,
                problem_key: str = "") -> Path:
         """Write ``traj`` to its MCAP file (``path``, default ``path_for``) and index it.
-        ``problem_key`` (runner.request_key) lets :meth:`find_problem` find it again."""
+        ``problem_key`` (planning.keys.request_key) lets :meth:`find_problem` find it again."""
         import time
 
         from traj_gen.io.mcap_io import write_trajectory

@@ -3,7 +3,7 @@
 A healthy interior-point iteration takes one KKT factorization and a long step. The biped's
 slow stages were slow because their iterations were not: the barrier parameter climbed, the
 Hessian needed regularization again and again (one more factorization each time) and the
-steps shrank to 1e-4 (../shared/notes/solver-speed.md). These numbers make that visible per
+steps shrank to 1e-4 (measured 2026-12-16, biped N = 100). These numbers make that visible per
 stage (StageStats.profile) and in the benchmark ("where the iterations went").
 """
 

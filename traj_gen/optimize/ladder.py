@@ -33,7 +33,7 @@ So a warm-multiplier solve whose pace exceeds ``slow_warm_factor`` times the med
 s/iteration of the plan's earlier stages (_PaceGuard.after) is stopped and the stage falls
 back to cold multipliers at once. Its pace is the median of its last ``slow_warm_window``
 (10) iterations: the crawl sets in after a healthy stretch, and a mean since the start lagged
-it by 30-150 s (biped N = 100, bench/findings.md, twelfth session). It judges a solve only
+it by 30-150 s (biped N = 100; bench/findings.md, 2026-12-18). It judges a solve only
 after 10 iterations and ``slow_warm_grace`` s (40): at biped N = 30 a stage of 0.8 s
 iterations after one of 0.08 s tripped a factor of 10, and the cold retry took 1437
 iterations, more than the warm solve could have cost. It needs a backend that calls the
@@ -41,13 +41,14 @@ iteration callback (casadi); the NL-file backends ignore it. A first solve with 
 options has no previous stage to compare with: its own first 10 iterations are the
 reference (``slow_start_factor``, ``slow_start_grace``; its pace is its mean). Measured on
 the biped's stage 0 at N = 100: iterations of 0.23-0.29 s for the first 40, then 1.3-1.8 s
-once the adaptive barrier update went degenerate (../shared/notes/solver-speed.md).
+once the adaptive barrier update went degenerate (bench/findings.md, 2026-12-16: where the
+biped's solve time went).
 Every pace and grace is the CPU time of the solving thread (time.thread_time; Ipopt and MUMPS
 run in it): what the iterations cost, not the machine's load. Judged on wall time, the same
 seed took other paths on a busier machine (the 2 m/s steady state's seed 1: J 10.13 one day,
-14.39 the next; the 45 deg turn's seed 1 solved, then failed; bench/findings.md, fifteenth
-session). Beside two CPU-bound jobs, the monopod's wall time per iteration rose 1.4-2.0x and
-its CPU time 0.94-1.24x (sixteenth session).
+14.39 the next; the 45 deg turn's seed 1 solved, then failed; bench/findings.md,
+2026-12-19). Beside two CPU-bound jobs, the monopod's wall time per iteration rose
+1.4-2.0x and its CPU time 0.94-1.24x (bench/findings.md, 2026-12-20).
 
 Stage success rule (measured, docs/formulation.md): "solved" succeeds; "acceptable" succeeds
 if the constraint violation is <= feasibility_tol; "max_iter" (or a per-stage iteration cap)
@@ -284,7 +285,7 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
     Raises Cancelled.
 
     ``heartbeat`` is called after every Ipopt iteration (backends with an iteration
-    callback): the caller throttles it (progress_format.heartbeat_printer). A J_initialize
+    callback): the caller throttles it (planning.progress.heartbeat_printer). A J_initialize
     stage, wherever it is in ``stages``, gets stage 0's iteration cap, options and fallback
     (continue_after builds such a list). ``resume`` and ``on_state``: the module docstring.
     """
@@ -458,7 +459,7 @@ class _PaceGuard:
         and its median 0.33 s; the 90 deg turn's stage 4 crawled in its cold retry (361
         iterations in 1459 s), and its median then let stage 5's warm solve run at 4.6 s per
         iteration; with this reference that solve tripped and the stage took 87 s
-        (bench/findings.md, twelfth session)."""
+        (bench/findings.md, 2026-12-18: pace guard reference)."""
         if cfg.slow_warm_factor is None or previous.iterations <= 0:
             return None
         median_ms = (previous.profile or {}).get("cpu_ms_per_iteration")
@@ -529,7 +530,8 @@ def continue_after(cfg: LadderConfig, eps: float) -> list[Stage]:
     ``eps``. Its index is that of the schedule's stage at ``eps``. The stage after it starts
     with cold multipliers: biped 2 m/s steady state, N = 100, seed 0, the first torque stage
     took 18 iterations cold from the interpolated point and 157 warm from the feasibility
-    stage's multipliers (bench/findings.md, ninth session)."""
+    stage's multipliers (bench/findings.md, 2026-12-18: cold multipliers after the
+    feasibility stage)."""
     full = schedule(cfg)
     below = [st for st in full if st.eps < eps * (1 - 1e-9)]
     if not below:

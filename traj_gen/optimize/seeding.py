@@ -4,7 +4,7 @@ Strategies (``strategy`` argument, default from config/solver.yaml):
 
 ``uniform``  the thesis literally, with the prototype's fix: q and dq uniformly random within
              their ranges independently at every sample; accelerations and all other
-             variables 0.01 (random accelerations leave Ipopt in restoration: trap 1).
+             variables 0.01 (random accelerations leave Ipopt in restoration until max_iter).
 ``consistent`` two random poses qa, qb (uniform within the bounds) joined by a straight
              line in time over the horizon T: q(t) = qa + (qb - qa) t / T, dq = (qb - qa)/T,
              ddq = 0. This satisfies the collocation and continuity equations (3.27)-(3.32)

@@ -1,7 +1,7 @@
 """Text for people watching a solve: one line per epsilon stage, the problem-size tally.
 
-Below both traj_gen/cli.py and traj_gen/runner.py (and the grid), so the runner does not reach
-up into the command line for its log lines, and every front end prints stages the same way.
+Below the command line, the node and the experiments, so none of them reaches up into another
+for its log lines, and every front end prints stages the same way.
 """
 
 from __future__ import annotations

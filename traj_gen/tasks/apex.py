@@ -13,8 +13,9 @@ Where the apex comes from (in this order), read from the request's ``extras``:
                    library id hashed from it) carries the state it was planned from.
     ``apex_from``  a trajectory file: .npz (Trajectory.save) or .mcap (traj_gen.io); it is
                    the gait too.
-The runner (traj_gen/runner.py) resolves a task's prerequisites (a steady-state request) to a
-Trajectory and writes its apex into ``extras["apex"]`` before planning.
+``planning.serve`` and the experiments resolve a task's prerequisites (a steady-state request)
+to a Trajectory (planning/prerequisites.py) and write its apex into ``extras["apex"]`` before
+planning.
 """
 
 from __future__ import annotations
@@ -104,7 +105,7 @@ def apex_from_extras(extras: Mapping[str, Any], task: str) -> ApexState:
         return apex_state(load_trajectory(path), source=path)
     raise InvalidRequest("extras.apex", f"{task} needs the apex state of a steady-state gait: "
                          "give extras.apex {q, dq} or extras.apex_from (.npz/.mcap), or plan "
-                         "through traj_gen.runner, which solves the prerequisite")
+                         "through traj_gen.planning.serve, which solves the prerequisite")
 
 
 def _vector(name: str, value: Any) -> tuple[float, ...]:
@@ -224,7 +225,7 @@ class ApexTaskParams:
     apex_q: tuple[float, ...] = ()
     apex_dq: tuple[float, ...] = ()
     # Provenance text, not part of the problem: the same apex read from another copy of its
-    # file poses the same problem (runner.request_key leaves "never" fields out).
+    # file poses the same problem (planning.keys.request_key leaves "never" fields out).
     apex_source: str = field(default="", metadata={"key": "never"})
     # The gait file the apex came from (the turn's gait seed): provenance too.
     apex_gait: str = field(default="", metadata={"key": "never"})

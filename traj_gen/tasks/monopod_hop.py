@@ -11,7 +11,8 @@ Added requirement (docs/formulation.md, "The hop requirement"):
     apex clearance: the foot starts at least ``apex_clearance`` (m) above the ground. The
     start is an apex, so the robot must fall >= sqrt(2 c / g) s before touching down and, with
     the pose periodic, climb back to the same height: a real flight phase on both sides of
-    the stance. Without it minimum time collapses the task to a ~50 ms bounce (trap 4).
+    the stance. Without it minimum time collapses the task to a ~50 ms bounce (every step
+    at its lower bound).
     The initial speed along the heading is ``speed`` (m/s, the request's target_speed): the
     hop travels 45 deg off-axis, which is what loads the friction model.
 """

@@ -45,7 +45,7 @@ class SteadyStateParams:
     swing_height: float = 0.05  # m, (5.2); 0 switches it off
     x_max: float | None = None  # m, upper bound of x (None: the robot's, 2 m)
     # Share of m g T each foot must carry inside its window; 0 = off (the thesis). Keyed only
-    # when set (runner.request_key), so the problems solved before it keep their keys.
+    # when set (planning.keys.request_key), so the problems solved before it keep their keys.
     min_foot_impulse_share: float = field(default=0.0, metadata={"key": "when_set"})
 
     def validate(self) -> SteadyStateParams:

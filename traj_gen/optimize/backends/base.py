@@ -73,7 +73,9 @@ class SolveOptions:
     the named fields. ``warm_start_multipliers`` asks the backend to pass the multipliers
     of the WarmStart and set ``warm_start_init_point yes``; for useful warm starts also set
     e.g. ``extra={"warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,
-    "mu_init": 1e-4}`` (what works is problem-dependent, see trap 3 of the prototype notes).
+    "mu_init": 1e-4}`` (what works is problem-dependent: on the monopod these cut the
+    pyramid's minimum-time stages from 800-1300 iterations to 10-30 and made two of the cone's
+    stages 3-7x slower).
     ``iteration_callback(iter, obj, inf_pr)`` is called once per Ipopt iteration by the
     CasADi backend only (the NL-file backends run a separate process); returning True stops
     the solve (status "error", raw_status "User_Requested_Stop").
@@ -183,7 +185,9 @@ def active_objective(model: pe.ConcreteModel) -> Any:
 def structure_signature(model: pe.ConcreteModel) -> tuple:
     """A cheap fingerprint of what prepare() depends on: which constraints and objective are
     active and which variables are fixed. Holding the component objects (not their ids)
-    keeps them alive, so a recycled id can never produce a false match (trap 6)."""
+    keeps them alive, so a recycled id can never produce a false match (Pyomo builds
+    temporary constraint bodies on access, and a recycled id would silently give a wrong
+    expression)."""
     cons = tuple(model.component_data_objects(pe.Constraint, active=True, descend_into=True))
     objs = tuple(model.component_data_objects(pe.Objective, active=True, descend_into=True))
     fixed = tuple(v for v in model.component_data_objects(pe.Var, descend_into=True)

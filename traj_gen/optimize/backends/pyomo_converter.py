@@ -15,8 +15,8 @@ Layout (see :class:`~traj_gen.optimize.backends.base.ModelIndex`):
 * ``f`` is the objective, negated for ``maximize`` (CasADi always minimises).
 
 Shared sub-expressions are converted once. Memo keys are object ids, and the memo holds a
-reference to every node it keys, so no id can be recycled while the memo lives (trap 6:
-Pyomo builds some constraint bodies on access, and their temporaries die right away).
+reference to every node it keys, so no id can be recycled while the memo lives
+(Pyomo builds some constraint bodies on access, and their temporaries die right away).
 """
 
 from __future__ import annotations

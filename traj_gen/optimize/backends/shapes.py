@@ -77,7 +77,7 @@ class _OpenGroup:
     tokens: list = field(default_factory=list)
     leaf_refs: list[int] = field(default_factory=list)
     node_refs: list[int] = field(default_factory=list)
-    nodes: list = field(default_factory=list)  # keeps temporaries alive (trap 6)
+    nodes: list = field(default_factory=list)  # keeps temporaries alive: no recycled ids
     memo: dict[int, int] = field(default_factory=dict)
     leaves: list = field(default_factory=list)
     leaf_pos: dict[int, int] = field(default_factory=dict)
