@@ -18,10 +18,10 @@ test: setup
 	@$(PY) -m pytest
 
 bench: setup
-	@$(PY) bench/run.py
+	@$(PY) -m bench.run
 
 bench-quick: setup
-	@$(PY) bench/run.py --quick
+	@$(PY) -m bench.run --quick
 
 lint: setup
 	@$(PY) -m ruff check traj_gen test scripts bench

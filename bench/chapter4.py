@@ -1,11 +1,11 @@
 """The Chapter 4 experiment at full size: monopod hop, cone vs pyramid, mu 0.2 and 1.0, seeds.
 
-    python bench/chapter4.py [--out build/chapter4] [--seeds 0 1 2] [--timeout 1200]
+    python -m bench.chapter4 [--out build/chapter4] [--seeds 0 1 2] [--timeout 1200]
 
 Each run is `traj-gen plan monopod-hop ...` in its own process (a crash or hang is contained,
 timings are per process); its log and trajectory (.npz) land in the output folder, and a run
 whose .npz or .failed marker exists is not run again (resumable). Then
-`python bench/chapter4_report.py build/chapter4` writes docs/results/chapter4.md.
+`python -m bench.chapter4_report build/chapter4` writes docs/results/chapter4.md.
 """
 
 from __future__ import annotations

@@ -1,17 +1,18 @@
 """The benchmark harness of traj_gen: ``make bench`` / ``make bench-quick``.
 
-    python bench/run.py [--quick] [--jobs 1] [--resume [ID]] [--cases NAME ...]
+    python -m bench.run [--quick] [--jobs 1] [--resume [ID]] [--cases NAME ...]
                         [--backends casadi pounce] [--profile CASE|slowest|none]
                         [--prereq-search DIR ...] [--out-dir bench/results] [--docs PATH]
                         [--dry-run]
 
 Runs the fixed cases of bench/cases.yaml (``full`` or, with --quick, ``quick``): every
 (case, backend, seed), every model-build timing and every SymPy derivation in its own fresh
-process (bench/worker.py) with a hard timeout. Each finished job is appended to
+process (``python -m bench.worker``) with a hard timeout. Each finished job is appended to
 ``<out-dir>/<id>.jsonl`` at once (id = <date>-<commit>[-quick]), so an interrupted run keeps
 what it measured and ``--resume`` skips the jobs already there. At the end the runs are
-summarised into ``<out-dir>/<id>.json`` and rendered by bench/report.py into the markdown
-summary (docs/benchmarks.md for the full run; <out-dir>/<id>.md for --quick unless --docs).
+summarised into ``<out-dir>/<id>.json`` and rendered by bench/benchmark_page.py into the
+markdown summary (docs/benchmarks.md for the full run; <out-dir>/<id>.md for --quick unless
+--docs).
 
 Timings are cleanest with --jobs 1 (the default): a second job shares the two cores.
 """
@@ -40,14 +41,14 @@ import yaml
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
-sys.path.insert(0, str(BENCH))
-sys.path.insert(0, str(ROOT))
+if not __package__:
+    # Run as a script (`python bench/run.py`, as test/test_bench_harness.py does): put the
+    # checkout's root where `python -m bench.run` puts it, so `bench` is this package.
+    sys.path.insert(0, str(ROOT))
 
-import calibration  # noqa: E402  (bench/calibration.py)
-import report  # noqa: E402  (bench/report.py)
-import samples  # noqa: E402  (bench/samples.py)
+from bench import benchmark_page, calibration, samples  # noqa: E402
 
-WORKER = BENCH / "worker.py"
+WORKER = ["-m", "bench.worker"]  # run with cwd=ROOT and ROOT on PYTHONPATH
 PACKAGES = ("casadi", "pyomo", "sympy", "numpy", "scipy", "pounce-solver", "pyomo-pounce",
             "pyyaml")
 _print_lock = threading.Lock()
@@ -242,7 +243,7 @@ def profile_job(cfg: dict[str, Any], args: argparse.Namespace, runs: list[dict[s
     if choice is None or any(r.get("sampled") for r in runs):
         return None
     if choice == "slowest":
-        choice = report.slowest_case(runs)
+        choice = benchmark_page.slowest_case(runs)
         if choice is None:
             return None
     case = next((c for c in cfg["cases"] if c["name"] == choice), None)
@@ -300,7 +301,7 @@ class Runner:
         load0 = _loadavg()
         log(f"[{started}] {spec['key']}: start (hard timeout {hard:g} s)")
         t0 = time.monotonic()
-        cmd = [sys.executable, str(WORKER), str(spec_path), str(out_path)]
+        cmd = [sys.executable, *WORKER, str(spec_path), str(out_path)]
         folded = logs / f"{name}.folded"
         if spec.get("profile") or spec.get("sampled"):
             cmd = [*sampler_command(folded), *cmd]
@@ -515,7 +516,7 @@ def main(argv: list[str] | None = None) -> int:
     workdir.mkdir(parents=True, exist_ok=True)
     meta = {"run_id": run_id, "mode": cfg["mode"], "commit": commit, "dirty": dirty,
             "date": dt.datetime.now().isoformat(timespec="seconds"),
-            "command": "python bench/run.py " + " ".join(shlex.quote(a) for a in
+            "command": "python -m bench.run " + " ".join(shlex.quote(a) for a in
                                                           (argv or sys.argv[1:])),
             "jobs": args.jobs, "machine": machine_info(), "caps": caps,
             "cases": cfg["cases"], "targets": cfg["targets"], "build": cfg.get("build", [])}
@@ -537,12 +538,12 @@ def main(argv: list[str] | None = None) -> int:
     meta["machine"]["reference_end"] = _reference()
     meta["commits_in_runs"] = sorted({r.get("commit") or "?" for r in runs})
     meta["harness_wall_s"] = time.monotonic() - t_start
-    result = clean({"meta": meta, "runs": runs, "summary": report.summarize(runs, meta)})
+    result = clean({"meta": meta, "runs": runs, "summary": benchmark_page.summarize(runs, meta)})
     json_path = out_dir / f"{run_id}.json"
     json_path.write_text(json.dumps(result, indent=1))
     docs = Path(args.docs) if args.docs else (
         out_dir / f"{run_id}.md" if args.quick else ROOT / "docs" / "benchmarks.md")
-    report.write_markdown(result, docs, json_path)
+    benchmark_page.write_markdown(result, docs, json_path)
     log(f"wrote {json_path} and {docs} ({meta['harness_wall_s']:.0f} s)")
     return 0
 

@@ -1,7 +1,7 @@
 """One plan with ladder overrides, printed stage by stage with its iteration profile: the
 tool behind the settings in config/solver.yaml (bench/findings.md lists the runs).
 
-    python bench/sweep.py --robot biped --task steady-state --speed 2 --nodes 100 --seed 0 \\
+    python -m bench.sweep --robot biped --task steady-state --speed 2 --nodes 100 --seed 0 \\
         --extras '{horizon: 1.0, swing_height: 0.05}' --final-eps 1000 \\
         --ladder '{mu_strategy: monotone}' --tag s0-monotone
 
@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -29,9 +28,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-# This checkout's traj_gen, not whichever one the venv was installed from: a sweep run from
-# a git worktree would otherwise measure the main checkout's code.
-sys.path.insert(0, str(ROOT))
 
 
 class _Tracing:

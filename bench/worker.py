@@ -1,4 +1,4 @@
-"""One benchmark job in a fresh process: ``python bench/worker.py SPEC.json OUT.json``.
+"""One benchmark job in a fresh process: ``python -m bench.worker SPEC.json OUT.json``.
 
 bench/run.py starts one of these per (case, backend, seed) and per model-build timing, so
 timings start from a cold process, a crash or a hang is contained, and a hard timeout can

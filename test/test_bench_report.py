@@ -11,9 +11,9 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "bench"))
+sys.path.insert(0, str(ROOT))  # the checkout's bench package, however pytest was started
 
-import report  # noqa: E402  (bench/report.py)
+from bench import benchmark_page as report  # noqa: E402
 
 STEADY = {"robot": "biped", "task": "steady-state", "nodes": 100, "final_eps": 1e-4,
           "friction": "cone", "mu": 0.2}

@@ -1,6 +1,6 @@
 """Cost per Ipopt iteration against N: the biped 2 m/s steady state at N = 25, 50, 100, 200.
 
-    python bench/iteration_cost.py [--nodes 25 50 100 200] [--iterations 30]
+    python -m bench.probes.iteration_cost [--nodes 25 50 100 200] [--iterations 30]
         [--out bench/results/iteration_cost.json] [--plot docs/figures/iteration_cost.png]
 
 Each N builds the problem, seeds it (seed 0) and runs the first ``--iterations`` of stage 0
@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import statistics
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -24,8 +23,7 @@ from typing import Any
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))  # this checkout's traj_gen (bench/sweep.py says why)
+ROOT = Path(__file__).resolve().parents[2]
 REQUEST = {"robot": "biped", "task": "steady-state", "target_speed": 2.0, "friction": "cone",
            "mu": 0.2, "extras": {"horizon": 1.0, "swing_height": 0.05}}
 

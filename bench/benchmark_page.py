@@ -1,6 +1,6 @@
 """Summaries and the markdown report of a benchmark run (bench/run.py writes the JSON).
 
-    python bench/report.py bench/results/<id>.json [--out docs/benchmarks.md]
+    python -m bench.benchmark_page bench/results/<id>.json [--out docs/benchmarks.md]
 
 ``summarize(runs, meta)`` turns the per-job records into per-case statistics, the ratios
 that hold across machines and the targets beside the measurements; ``render(result)`` is the

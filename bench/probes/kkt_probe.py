@@ -1,7 +1,7 @@
 """Why an Ipopt iteration costs what it does: inertia corrections and Jacobian conditioning.
 
-    python bench/kkt_probe.py [--robot monopod] [--nodes 50] [--final-eps 100] [--rank-nodes 12]
-                              [--ipopt KEY=VALUE ...]
+    python -m bench.probes.kkt_probe [--robot monopod] [--nodes 50] [--final-eps 100]
+                                     [--rank-nodes 12] [--ipopt KEY=VALUE ...]
 
 Runs the first ladder stages (down to --final-eps) of one seed with the embedded Ipopt at
 print_level 6, which prints "Number of trial factorizations performed" for every KKT solve,
@@ -24,12 +24,10 @@ import sys
 import tempfile
 from collections import Counter
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""Issue 11 probe: does substituting the collocation states (3.27)-(3.28) pay?
+"""Does substituting the collocation states (3.27)-(3.28) make a solve cheaper?
 
 One plan, run by the planner's own ``plan()`` (seeding, ladder with its warm starts and
 fallbacks, extraction, verification), on the model as the planner builds it ("full") or
@@ -15,7 +15,7 @@ rewritten in place after the task is applied ("substituted"):
 * after every solve q / dq get their expressions' values, so node_extras (after each
   stage), extraction and the verifier see an ordinary solution.
 
-    nice -n 19 python bench/collocation_substitution.py --robot biped --task steady-state \\
+    nice -n 19 python -m bench.probes.collocation_substitution --robot biped --task steady-state \\
         --speed 2 --nodes 24 --seed 0 --variant substituted --final-eps 1e-2
 
 Prints each stage and one RESULT line, appends a JSON record to ``--out``.
@@ -39,11 +39,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 import pyomo.environ as pe
 from pyomo.core.expr.visitor import ExpressionReplacementVisitor
-from sweep import add_problem_arguments  # bench/ is on sys.path when run as a script
 
+from bench.sweep import add_problem_arguments
 from traj_gen.optimize.collocation import RADAU_A
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "bench" / "results" / "collocation_substitution.jsonl"
 
 

@@ -1,6 +1,6 @@
 """The Dask grid on this machine: a small grid on 1 and 2 workers, and a projection to 64.
 
-    python bench/grid.py [--workers 1 2] [--out build/grid-bench] [--json FILE]
+    python -m bench.benchmark_grid [--workers 1 2] [--out build/grid-bench] [--json FILE]
                          [--plan-times bench/results/A.json [B.json ...]] [--project-only]
 
 1. Runs the small grid of test/test_grid.py (monopod hop N = 14, seeds 0 and 1; biped
@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

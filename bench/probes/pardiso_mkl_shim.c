@@ -1,13 +1,15 @@
 /* A probe, not part of the package: Ipopt's runtime-loaded "pardiso" linear solver
    (the pardiso-project.org >= 4.0 interface, option pardisolib) on top of Intel MKL's
    PARDISO, which the casadi wheel's Ipopt cannot load itself (pardisomkl is not compiled
-   in). bench/findings.md, seventeenth session, has what it measured.
+   in). bench/findings.md, "2026-12-20: MKL PARDISO in place of MUMPS", has what it
+   measured.
 
    Build and run (MKL from PyPI into a side prefix, not the project's venv):
      pip install --prefix /tmp/mklp mkl
-     gcc -O2 -shared -fPIC -Wall -o /tmp/libpardiso_mkl_shim.so bench/pardiso_mkl_shim.c -ldl
+     gcc -O2 -shared -fPIC -Wall -o /tmp/libpardiso_mkl_shim.so \
+       bench/probes/pardiso_mkl_shim.c -ldl
      TRAJ_GEN_MKL_RT=/tmp/mklp/lib/libmkl_rt.so.3 LD_LIBRARY_PATH=/tmp/mklp/lib \
-     MKL_THREADING_LAYER=SEQUENTIAL python bench/sweep.py --nodes 14 --seed 0 \
+     MKL_THREADING_LAYER=SEQUENTIAL python -m bench.sweep --nodes 14 --seed 0 \
        --ladder '{ipopt_extra: {linear_solver: pardiso,
                                 pardisolib: /tmp/libpardiso_mkl_shim.so}}'
 

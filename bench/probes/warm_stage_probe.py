@@ -1,7 +1,7 @@
 """One ladder stage solved several ways from the same start: the probe behind the warm
 stages' settings in config/solver.yaml (bench/findings.md lists the runs).
 
-    python bench/warm_stage_probe.py --robot biped --task steady-state --speed 2 \\
+    python -m bench.probes.warm_stage_probe --robot biped --task steady-state --speed 2 \\
         --nodes 100 --seed 1 --extras '{horizon: 1.0, swing_height: 0.05}' \\
         --prefix-eps 100 --cap 400 \\
         --variants '{mu_max1: {mu_max: 1.0}, monotone: {mu_strategy: monotone}}'
@@ -13,8 +13,8 @@ ladder's). Its end point, multipliers included, is kept in ``--state`` (a pickle
 with the same problem and file skips the prefix). The next stage (eps / factor) is then
 solved once per variant from that same point: the default stage options with the
 variant's raw Ipopt options over them, warm multipliers unless the variant says
-``warm: false``, no pace guard, ``--cap`` s each. ``default`` (today's options) always
-runs last. Each solve appends one JSON line to ``--out``.
+``warm: false``, no pace guard, ``--cap`` s each. ``default`` (config/solver.yaml's options)
+always runs last. Each solve appends one JSON line to ``--out``.
 """
 
 from __future__ import annotations
@@ -31,9 +31,10 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import yaml
-from sweep import _line, _Tracing, add_problem_arguments
 
-ROOT = Path(__file__).resolve().parent.parent
+from bench.sweep import _line, _Tracing, add_problem_arguments
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def main() -> int:

@@ -1,0 +1,1 @@
+"""Single-purpose measurements behind bench/findings.md (probes/README.md lists them)."""
