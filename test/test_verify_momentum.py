@@ -19,7 +19,7 @@ from traj_gen.optimize.verify import momentum_balance, verify_trajectory
 from traj_gen.trajectory import Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
-REJECTED = ROOT / "bench" / "results" / "fifteenth-session-right90-seed2-rejected.npz"
+REJECTED = ROOT / "bench" / "results" / "2026-12-19-turn-right90-seed2-momentum-rejected.npz"
 SISTER = ROOT / "docs" / "results" / "chapter5-6_runs" / "biped_turn_right90_2ms" / "seed_0.npz"
 
 
