@@ -7,6 +7,8 @@ slower commit. The NLP: a 100 x 100 grid, a nonlinear Poisson equation as the co
 and a tracking objective; Ipopt + MUMPS from the casadi wheel, as the planner uses them, with
 a KKT system whose fill comes from a 2D mesh, as ours does from the node chain and the
 coupled coordinates. It takes 3 iterations; the median of 8 solves took 0.24-0.29 s on 12-20.
+
+    python -m bench.calibration      # the host's speed now, to set beside a timing
 """
 
 from __future__ import annotations
@@ -51,3 +53,10 @@ def reference_solve(n: int = GRID, repeats: int = REPEATS) -> dict[str, Any]:
     return {"grid": n, "repeats": repeats, "iterations": int(stats["iter_count"]),
             "status": str(stats["return_status"]),
             "median_wall_s": statistics.median(wall), "median_cpu_s": statistics.median(cpu)}
+
+
+if __name__ == "__main__":
+    ref = reference_solve()
+    print(f"reference NLP ({ref['grid']} x {ref['grid']} grid, {ref['iterations']} iterations, "
+          f"{ref['status']}): median of {ref['repeats']} solves {ref['median_wall_s']:.3f} s "
+          f"wall, {ref['median_cpu_s']:.3f} s CPU")
