@@ -1,7 +1,7 @@
 # The fixed benchmark of traj_gen (bench/run.py). Edit here, not in the code.
 #
-# Every (case, backend, seed) runs in its own fresh process. Caps (trap 9 of
-# monopod-prototype-findings.md: per-stage wall-time caps decide most "failures", so they are
+# Every (case, backend, seed) runs in its own fresh process. Caps (most seeds that "fail" run
+# out of time at a per-stage wall-time cap rather than fail to converge, so the caps are
 # stated in every result and in docs/benchmarks.md):
 #   stage_s  per-stage Ipopt wall cap (LadderConfig.stage_time_limit: the max_wall_time of
 #            each solve); a stage that hits it fails the seed
@@ -22,7 +22,7 @@ full:
     biped: {stage_s: 1800, run_s: 3600, hard_s: 4200}  # stage 0 of the 2 m/s gait took 1261 s once
   cases:
     # Biped cases first: they are the long pole (35-45 min per seed at N = 100 with casadi),
-    # and the turn's phase waits for them. Casadi only, and the seeds a 3-hour session allows:
+    # and the turn's phase waits for them. Casadi only, and the seeds a 3-hour run allows:
     # the steady state's seed 0 (which also gives the turn its apex) and two turn seeds.
     # pounce did not finish a monopod ladder within 900 s (casadi: 91-209 s), so a biped
     # pounce seed would be hours; the backend comparison is the monopod's cone mu 0.2, seeds 0-1.
@@ -71,14 +71,14 @@ quick:                              # checks the harness, not the package: tiny 
                                      mu: 0.2, nodes: 12, final_eps: 1.0e-2}, seeds: [0]}
   profile: quick-monopod-hop-cone-mu0.2
 
-# What we aim at (the issue's targets). report.py puts the measurement and the distance beside
-# each; nothing in the harness is tuned to them.
+# The performance targets. bench/benchmark_page.py puts the measurement and the distance
+# beside each; nothing in the harness is tuned to them.
 targets:
   monopod_hop_median_s: 20.0        # full ladder to 1e-4, median over successful seeds
   turn_median_s: 300.0              # biped 45 deg right turn, 2 m/s, N = 100, full ladder
-  steady_median_s: 240.0            # biped 2 m/s steady state, N = 100, full ladder (issue 11)
-  biped_build_s: 5.0                # biped N = 100 to a ready solver (issue 11; was 10 s)
-  speedup_vs_legacy: 6.0            # today's settings against bench/settings/legacy.yaml, biped
+  steady_median_s: 240.0            # biped 2 m/s steady state, N = 100, full ladder
+  biped_build_s: 5.0                # biped N = 100 to a ready solver (10 s until 2026-12-18)
+  speedup_vs_legacy: 6.0            # config/solver.yaml against bench/settings/legacy.yaml, biped
   cone_faster_pct: 39.0             # cone at least 39 % faster than pyramid, same seeds
   monopod_success: 0.8              # success from random seeds
   biped_success: 0.5

@@ -76,7 +76,7 @@ DISCUSSION = ["""
   The thesis's "practical accuracy at eps <= 1e-2" holds for the complementarity residuals, not
   for the trajectory itself.
 * **Wall time.** 1-4 minutes per full ladder on this 2-core machine, far from the 20 s target of
-  the benchmark issue; see docs/benchmarks.md for where the time goes (KKT linear algebra).
+  bench/cases.yaml; see docs/benchmarks.md for where the time goes (KKT linear algebra).
 """]
 RUN = re.compile(r"(?P<friction>cone|pyramid)_mu(?P<mu>[0-9.]+)_seed(?P<seed>\d+)")
 

@@ -134,7 +134,7 @@ def main() -> int:
         print(f"coarse start: {coarse_s:.1f} s (build {timings.get('coarse_build_s', 0):.1f} s"
               f", {coarse['iterations'] if coarse else '?'} iterations)", flush=True)
     # total_s counts the coarse start as bench/worker.py's ladder_s does; ladder_s (the fine
-    # stages only) keeps its meaning in the records of earlier sessions.
+    # stages only) keeps its meaning in the records made before 2026-12-18.
     total_s = ladder_s + coarse_s
     print(f"RESULT {a.tag}: {a.robot} {a.task} N={a.nodes} seed {a.seed}: ok={ok}, total "
           f"{total_s:.1f} s (fine ladder {ladder_s:.1f} s, {iterations} iterations, "

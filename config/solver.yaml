@@ -26,23 +26,23 @@ ladder:
                              # (to sqrt, up to 0.1, for the rest of the solve: every
                              # factorization dearer, 18 s per iteration once). Monopod N=50,
                              # 4 cases x 2 seeds, and the biped N=100: bench/findings.md,
-                             # ninth session; docs/formulation.md
+                             # 2026-12-18 (the pivot tolerance capped); docs/formulation.md
   print_level: 0
   stage_time_limit: null     # s per stage solve (null: only the request's time_limit applies)
   timing_statistics: false   # true: StageStats.linear_algebra_time (Ipopt's timers, a few % cost)
   # Paces and graces below are the solving thread's CPU seconds (not wall: the path would
-  # depend on the machine's load; optimize/ladder.py, bench/findings.md sixteenth session).
+  # depend on the machine's load; optimize/ladder.py, bench/findings.md 2026-12-20).
   slow_warm_factor: 4.0      # a warm-multiplier solve whose pace is > 4x the median s/iteration
   slow_warm_grace: 40.0      # of the plan's earlier stages, judged after 40 s, is dropped for the
   slow_warm_window: 10       # cold retry; its pace: the median of its last 10 iterations (null:
                              # its mean since the start); factor null: off. 4, not 10: biped 45 deg
                              # turn N=100, seeds 0/1: 1961 -> 1204 s and 1150 -> 766 s (same
-                             # optima; eleventh session). The window: the same turns 1204 ->
+                             # optima; findings 2026-12-18). The window: the same turns 1204 ->
                              # 977 s and 766 -> 601 s (same optima), monopod pyramid mu 1.0
                              # seed 2 109 -> 57 s; 40 s, not 20: at 20 the steady state's seed
                              # 1 lost its optimum (J 10.13 -> 14.39), at 40 it kept it (428 ->
                              # 370 s). Monopod N=50 4 cases x 2 seeds and the steady state's
-                             # seed 0: no trip, unchanged. bench/findings.md, twelfth session
+                             # seed 0: no trip, unchanged. bench/findings.md, 2026-12-18
   stage_options:             # raw Ipopt options per kind of stage (docs/formulation.md)
     time:                    # tol: an intermediate stage only hands the next one its start:
       tol: 1.0e-4            # monopod N=50, seeds 0/1: 833 -> 497 and 974 -> 556 iterations
@@ -51,7 +51,7 @@ ladder:
                              # degenerate), mu_max 1 or 1e-2 too; monotone solved in 240/368
                              # iterations (59/270 s). Monopod N=50, 4 cases x 2 seeds: ladder
                              # median 37.1 -> 35.5 s, sum -13 %, worst 113 -> 64 s (pyramid
-                             # mu 0.2 slower on both seeds). bench/findings.md, seventh session
+                             # mu 0.2 slower on both seeds). bench/findings.md, 2026-12-17
     torque: {tol: 1.0e-4}    # same rule as time: monopod N=50, same optima
     final: {tol: 1.0e-6}     # the last stage is solved to the thesis's tol
   fallback_options:          # the retry of a failed first solve (cold, same start)
@@ -63,8 +63,8 @@ ladder:
                              # jobs running): the cold adaptive retry crawled (98 it, 2.5 s/it,
                              # lg(mu) 4.6), cold monotone solved (283 it, 126 s); with the pivot
                              # tolerance at 1e-10 as well it ran out (983 it, steps 7e-4). The
-                             # 90 deg turn's stage 6 retry ended max_iter (twelfth session).
-                             # bench/findings.md, thirteenth session
+                             # 90 deg turn's stage 6 retry ended max_iter (2026-12-18, the
+                             # pooled reference). bench/findings.md, 2026-12-18 (the rescue)
   slow_start_factor: 3.0     # stage 0 is stopped for that retry when its mean s/iteration after
   slow_start_grace: 30.0     # its first 10 exceeds 3x theirs (judged after 30 s); null: off
   trace_iterations: true     # StageStats.profile: where the iterations went (no measurable cost)
@@ -76,46 +76,46 @@ tasks:
       coarse: {divisor: 4, until_eps: 10.0, fine_ladder: continue}  # torque stages on N.
                              # Biped 2 m/s N=100 (with the pivtol cap), seeds 0/1: 261/457 s,
                              # verified, J 10.2/10.1; before: 1201 s (J 16.8) and a failure.
-                             # bench/findings.md, ninth session
+                             # bench/findings.md, 2026-12-18 (a coarse start)
   monopod-hop:
     seeding:                 # same; N=50, 4 cases x 2 seeds: median 44.0 -> 36.2 s, sum -24 %,
       coarse: {divisor: 4, until_eps: 10.0, fine_ladder: continue}  # 16/16 verified
   acceleration:
     seeding:                 # from rest into the apex's gait (optimize/seeding.py, ramp "in")
       strategy: gait         # with L-BFGS, as the turn: N=100 stage 0, seed 0: 35 iterations
-      ladder:                # (6 s) against the line's 716 (299 s; twelfth session)
+      ladder:                # (6 s) against the line's 716 (299 s; grid run of 2026-12-18)
         stage_options:
           initialize: {hessian_approximation: limited-memory}
     ladder:
       stage_options:         # warm monotone torque stages, as the turn: seed 0 from the ramp
         torque:              # solved in 619 s (1499 it, verified); with the adaptive update its
           mu_strategy: monotone  # stage 7 crawled and failed at max_iter (1772 s), as the line
-                             # seed's stage 6 had (1446 s). bench/findings.md, fourteenth session
+                             # seed's stage 6 had (1446 s). bench/findings.md, 2026-12-19
   turn:
     seeding:
       strategy: gait         # the apex's own gait, repeated and turned (optimize/seeding.py).
                              # Biped 45 deg N=100, stage 0, seeds 0/1: 63/111 iterations (13/21
                              # s) against the random line's 847/1042 (195/256 s); the whole
-                             # ladder of seed 0: J 79.5 against 125.6. thirteenth session
+                             # ladder of seed 0: J 79.5 against 125.6. Findings, 2026-12-18
       ladder:                # with the gait seed only (not on its fallback to the line):
         stage_options:       # L-BFGS, one factorization per iteration, no inertia correction.
           initialize: {hessian_approximation: limited-memory}  # N=100 stage 0, gait seeds
                              # 0/1: 63/111 iterations against the exact Hessian's 396/378. From
-                             # the line, N=24, seed 0 stuck in stage 3. thirteenth session
+                             # the line, N=24, seed 0 stuck in stage 3. Findings, 2026-12-18
     ladder:
       stage_options:         # the turn's stage 0 degenerates under adaptive: biped N=24 from
         initialize:          # the apex, seed 0: 534 iterations in 240 s vs monotone's 596 in
-          mu_strategy: monotone  # 104 s; seed 1: > 180 s vs 340 in 57 s (fifth session)
+          mu_strategy: monotone  # 104 s; seed 1: > 180 s vs 340 in 57 s (findings 2026-12-16)
         torque:              # warm monotone (mu from warm_extra's 1e-4): 45 deg N=100, seeds
           mu_strategy: monotone  # 0/1: 572 -> 456 s (1510 -> 1343 it, J 79.5 -> 78.2) and
                              # 750 -> 510 s (2032 -> 1451 it, J 246.7 -> 86.0). Not global: on
                              # the monopod N=50, 4 cases x 2 seeds, median 42.8 -> 66.8 s,
-                             # iterations +22 %. bench/findings.md, fourteenth session
+                             # iterations +22 %. bench/findings.md, 2026-12-19
       fallback_options:      # The steady state (146/49 vs 436/203 iterations) and deceleration
         initialize: {mu_strategy: adaptive, hessian_approximation: exact}  # (200 vs 390) keep
                              # adaptive; acceleration is even (408 vs 432). bench/findings.md,
-                             # fifth session. N = 100 (sixth session): adaptive wasted 186/258 s
-                             # before its monotone retry solved (767/1482 it)
+                             # 2026-12-16 (stage 0's mu strategy per task). N = 100: adaptive
+                             # wasted 186/258 s before its monotone retry solved (767/1482 it)
 seeding:
   strategy: consistent       # uniform (thesis literal) | consistent (straight line) | gait (the
                              # apex's gait; the turn, above): docs/formulation.md, "Seeding"

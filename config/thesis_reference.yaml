@@ -1,5 +1,5 @@
 # Numbers the thesis reports for the Chapter 5 and 6 experiments, for traj-gen report.
-# Source: /work/shared/reference/thesis-3d-turning-biped.md (line numbers of that file).
+# Source: the thesis "3D Turning Analysis Of A Bipedal Robot", by section, table and figure.
 # Units: ms for durations (as in Tables 6.1/6.2), deg for angles, m/s^2 for rates.
 # The tables' "Variance ... [ms]" rows are copied as printed; the thesis does not say whether
 # they are variances (ms^2) or standard deviations (ms). Missing entries: the thesis gives none.
@@ -8,44 +8,44 @@
 experiments:
   # ---- Chapter 5 (steady state, acceleration, deceleration): no tables --------------------
   steady_0.5:
-    source: "5.2.1, lines 1216-1222"
+    source: "Section 5.2.1, Figure 5.4"
     gait_without_5_2: walk           # Figure 5.4, right column
     gait_with_5_2: run               # left column: "all the gaits ... had significant flight"
     note: "No durations are tabulated. Walking at 0.5 and 1.0 m/s without (5.2); with (5.2)
       all gaits had significant flight periods (Figure 5.4, left column)."
   steady_1.0:
-    source: "5.2.1, lines 1216-1222"
+    source: "Section 5.2.1, Figure 5.4"
     gait_without_5_2: walk
     gait_with_5_2: run
     note: "As steady_0.5."
   steady_2.0:
-    source: "5.2.1, lines 1216-1228"
+    source: "Section 5.2.1, Figure 5.4"
     gait_without_5_2: run
     gait_with_5_2: run
     note: "Running (flight) at 2.0 and 4.0 m/s; walk-run transition at Fr ~ 0.5, v ~ 1.42
-      m/s (line 1220). No durations are tabulated."
+      m/s (Section 5.2.1). No durations are tabulated."
   steady_4.0:
-    source: "5.2.1, lines 1216-1228"
+    source: "Section 5.2.1, Figure 5.4"
     gait_without_5_2: run
     gait_with_5_2: run
     note: "As steady_2.0."
   acceleration:
-    source: "5.2.2, line 1241"
+    source: "Section 5.2.2"
     acceleration_rate_range_m_s2: [1.12, 4.12]
     note: "Range over all speeds; per-speed values are only in Figure 5.6 (not in the text)."
   deceleration:
-    source: "5.2.2, line 1241"
+    source: "Section 5.2.2"
     deceleration_rate_range_m_s2: [1.13, 2.42]
     note: "Range over all speeds (printed as 2.42 to 1.13)."
   long_horizon_2.0_turn45:
-    source: "6.4, line 1415"
+    source: "Section 6.4"
     turn_start_s: 0.86
     speed_range_m_s: [1.72, 2.7]
 
-  # ---- Chapter 6, Table 6.1 (45 deg right turns at four speeds), lines 1354-1365 ----------
-  # Overshoot: 6.3.1 text, line 1367. Contact/slip shares: lines 1350-1352.
+  # ---- Chapter 6, Table 6.1 (45 deg right turns at four speeds) -------------------------
+  # Overshoot and contact/slip shares: the text of Section 6.3.1.
   turn_45_0.5:
-    source: "Table 6.1 (line 1356-1365), overshoot line 1367, shares line 1350-1352"
+    source: "Table 6.1; overshoot and shares: Section 6.3.1"
     duration_mean_ms: 493.16
     duration_var_ms: 4.04
     air_mean_ms: 122.11
@@ -58,7 +58,7 @@ experiments:
     contact_share_pct: 75.24
     slip_share_of_contact_pct: 93.32
   turn_45_1.0:
-    source: "Table 6.1, overshoot line 1367, shares line 1350-1352"
+    source: "Table 6.1; overshoot and shares: Section 6.3.1"
     duration_mean_ms: 469.75
     duration_var_ms: 7.62
     air_mean_ms: 182.29
@@ -71,7 +71,7 @@ experiments:
     contact_share_pct: 61.19
     slip_share_of_contact_pct: 94.42
   turn_45_2.0:
-    source: "Table 6.1, overshoot line 1367, shares line 1350-1352"
+    source: "Table 6.1; overshoot and shares: Section 6.3.1"
     duration_mean_ms: 390.20
     duration_var_ms: 0.07
     air_mean_ms: 256.03
@@ -84,7 +84,7 @@ experiments:
     contact_share_pct: 34.38
     slip_share_of_contact_pct: 99.65
   turn_45_4.0:
-    source: "Table 6.1, overshoot line 1367, shares line 1350-1352"
+    source: "Table 6.1; overshoot and shares: Section 6.3.1"
     duration_mean_ms: 495.54
     duration_var_ms: 2.8
     air_mean_ms: 366.57
@@ -97,11 +97,11 @@ experiments:
     contact_share_pct: 26.02
     slip_share_of_contact_pct: 100.0
 
-  # ---- Chapter 6, Table 6.2 (right turns at 2 m/s), lines 1378-1390 ------------------------
+  # ---- Chapter 6, Table 6.2 (right turns at 2 m/s) --------------------------------------
   # The table has no slip-variance row. Overshoot: the thesis gives only a range, and two
-  # inconsistent ones: 16.23-24.65 deg (6.3.2, line 1395) and 5.26-14.12 deg (6.4, line 1411).
+  # inconsistent ones: 16.23-24.65 deg (Section 6.3.2) and 5.26-14.12 deg (Section 6.4).
   turn_22.5_2.0:
-    source: "Table 6.2 (line 1380-1390); overshoot range lines 1395 / 1411"
+    source: "Table 6.2; overshoot range: Sections 6.3.2 and 6.4"
     duration_mean_ms: 331.67
     duration_var_ms: 3.55
     air_mean_ms: 195.20
@@ -111,7 +111,7 @@ experiments:
     slip_mean_ms: 133.39
     overshoot_range_deg: [16.23, 24.65]
   turn_30_2.0:
-    source: "Table 6.2; overshoot range lines 1395 / 1411"
+    source: "Table 6.2; overshoot range: Sections 6.3.2 and 6.4"
     duration_mean_ms: 353.46
     duration_var_ms: 1.86
     air_mean_ms: 220.88
@@ -121,7 +121,7 @@ experiments:
     slip_mean_ms: 129.39
     overshoot_range_deg: [16.23, 24.65]
   turn_60_2.0:
-    source: "Table 6.2; overshoot range lines 1395 / 1411"
+    source: "Table 6.2; overshoot range: Sections 6.3.2 and 6.4"
     duration_mean_ms: 484.77
     duration_var_ms: 3.14
     air_mean_ms: 334.46
@@ -131,7 +131,7 @@ experiments:
     slip_mean_ms: 150.12
     overshoot_range_deg: [16.23, 24.65]
   turn_90_2.0:
-    source: "Table 6.2; overshoot range lines 1395 / 1411"
+    source: "Table 6.2; overshoot range: Sections 6.3.2 and 6.4"
     duration_mean_ms: 566.43
     duration_var_ms: 5.76
     air_mean_ms: 341.82
@@ -141,9 +141,9 @@ experiments:
     slip_mean_ms: 224.61
     overshoot_range_deg: [16.23, 24.65]
 
-  # ---- Chapter 6.3.3, left turns at 2 m/s: figures only, line 1399 -------------------------
+  # ---- Chapter 6.3.3, left turns at 2 m/s: figures only --------------------------------
   turn_left_2.0:
-    source: "6.3.3, line 1399"
+    source: "Section 6.3.3"
     undershoot_range_deg: [36.23, 39.76]
     note: "No table; overshoot 'present towards the end'; initial undershoot 36.23-39.76 deg
       for all left turns (-30, -45, -60, -90 deg)."

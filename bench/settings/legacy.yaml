@@ -1,5 +1,5 @@
-# The ladder of config/solver.yaml at cc319b8 (2026-12-12), before the solve-speed work (issue 11):
-# bench/run.py --settings legacy runs the cases with it, beside today's config/solver.yaml.
+# The ladder of config/solver.yaml at cc319b8 (2026-12-12), before the solve-speed work:
+# bench/run.py --settings legacy runs the cases with it, beside config/solver.yaml.
 ladder:
   eps_start: 1000.0          # first stage (J_initialize)
   factor: 10.0               # eps divided by this per stage

@@ -11,8 +11,9 @@ N: 150                   # thesis: N = 100 (150 at 4 m/s)
 T: 1.0                     # s, expected time. At mu 0.2 no 4 m/s turn of 45 deg can last
                            # under T_min = 2 m v sin(22.5 deg) / (mu m g) = 1.56 s (the friction
                            # budget, docs/analysis.md); steps end at 2 T / N. Stage 0 did not
-                           # converge at T = 1 or 2 s (fourteenth session); T also sets the
-                           # steady-state prerequisite's horizon, so it stays the thesis's 1 s
+                           # converge at T = 1 or 2 s (bench/findings.md, 2026-12-19); T also
+                           # sets the steady-state prerequisite's horizon, so it stays the
+                           # thesis's 1 s
 friction: cone             # the thesis's novel cone (Chapter 4)
 mu: 0.2                    # not stated for Ch. 5-6; 0.2 = Chapter 4's slippery surface
 seeds: [0, 1, 2, 3, 4]     # thesis: 5 trajectories per experiment
