@@ -7,7 +7,7 @@ ladder:
   torque_switch_eps: 1.0     # J_time while eps > this, then J_torque with the time cap
   time_cap_factor: 2.0       # (3.39): sum h <= factor * duration of the previous stage
   tol: 1.0e-6                # Ipopt tol (thesis Chapter 4)
-  mu_strategy: adaptive      # halved the first stage in the prototype
+  mu_strategy: adaptive      # monopod N=50 stage 0: 32 iterations vs monotone's 94-347
   max_iter_first: 3000
   max_iter: 1500
   feasibility_tol: 1.0e-6    # stage success rule: max violation at an acceptable/max_iter point
