@@ -613,7 +613,7 @@ def render(result: dict[str, Any], json_path: str | Path | None = None) -> str:
 
     L += ["## Reproduce", "",
           "```", "make bench          # python -m bench.run  (full set; hours, run it alone)",
-          "make bench-quick    # python -m bench.run --quick  (checks the harness, ~2 min)",
+          "make bench-quick    # python -m bench.run --quick  (checks the harness, about a minute)",
           "python -m bench.run --resume            # continue an interrupted run",
           "python -m bench.benchmark_page bench/results/<id>.json --out docs/benchmarks.md",
           "```", "",
