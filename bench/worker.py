@@ -1,4 +1,4 @@
-"""One benchmark job in a fresh process: ``python bench/worker.py SPEC.json OUT.json``.
+"""One benchmark job in a fresh process: ``python -m bench.worker SPEC.json OUT.json``.
 
 bench/run.py starts one of these per (case, backend, seed) and per model-build timing, so
 timings start from a cold process, a crash or a hang is contained, and a hard timeout can
@@ -11,7 +11,7 @@ Job kinds (SPEC["kind"]):
            (conversion + nlpsol construction), NL writing (what pounce/ipopt pay per solve)
   solve    plan() for one seed and one backend through RecordingBackend (below)
   prereq   resolve a task's prerequisites (the steady-state apex of a turn) via
-           traj_gen.runner, so the turn's seeds only load a file
+           traj_gen.experiments.runner, so the turn's seeds only load a file
 A profiled solve is sampled from outside by py-spy (bench/run.py, bench/samples.py).
 
 Timing comes from the package itself: the ladder's per-stage cap and timing statistics

@@ -1,7 +1,7 @@
 """Experiment grids on a real Dask cluster: a ``dask scheduler`` and two ``dask worker``
 processes on 127.0.0.1, started here as subprocesses and stopped here (process groups).
 
-The grid of bench/grid.py (monopod hop N = 14 with two seeds, final eps 1e-2; the biped
+The grid of bench/benchmark_grid.py (monopod hop N = 14 with two seeds, final eps 1e-2; the biped
 steady state at N = 24 and the 45 deg right turn from its apex) runs while one worker
 process is SIGKILLed in the middle of a hop. Here the two biped plans stop after stage 0
 (final eps 1000): the test is about the grid (the turn waits for the gait and starts from
@@ -34,10 +34,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "bench"))
+sys.path.insert(0, str(ROOT))  # the checkout's bench package
 
-from grid import small_grid  # noqa: E402  (bench/grid.py: the grid the benchmark times)
-
+from bench.benchmark_grid import small_grid  # noqa: E402  (the grid the benchmark times)
 from traj_gen.errors import InvalidRequest  # noqa: E402
 from traj_gen.experiments.grid import run_grid  # noqa: E402
 from traj_gen.experiments.presets import PRESET_DIR  # noqa: E402
@@ -49,7 +48,7 @@ BIPED_EPS = 1000.0  # stage 0 only (module docstring)
 
 
 def grid_under_test() -> list[Any]:
-    """bench/grid.py's small grid, the biped plans cut to stage 0."""
+    """bench/benchmark_grid.py's small grid, the biped plans cut to stage 0."""
     exps = small_grid()
     for exp in exps:
         if exp.request.robot == "biped":
@@ -309,7 +308,7 @@ def test_cli_sends_presets_to_a_scheduler(cluster, tmp_path):
 
 
 def test_bench_projection_schedules_dependents_after_their_gait(tmp_path):
-    import grid as bench_grid
+    from bench import benchmark_grid as bench_grid
 
     steady = [{"name": f"s{i}", "s": 10.0, "group": "g", "after": ""} for i in range(2)]
     turns = [{"name": f"t{i}", "s": 20.0, "group": "", "after": "g"} for i in range(2)]

@@ -3,8 +3,8 @@ against the impulse of its ground forces and gravity (reported, not a check: ver
 
 The dynamics are checked at the collocation points; this check sees the motion between
 them. A turn can satisfy every collocation point and still take part of its momentum change
-from the quadrature where friction binds: the 90 deg right turn's seed 2 (fifteenth
-session) did, by 4 % of its horizontal impulse, and passed every other check. No solve: it
+from the quadrature where friction binds: the 90 deg right turn's seed 2 (2026-12-19)
+did, by 4 % of its horizontal impulse, and passed every other check. No solve: it
 and its sister seed are committed files.
 """
 
@@ -19,7 +19,7 @@ from traj_gen.optimize.verify import momentum_balance, verify_trajectory
 from traj_gen.trajectory import Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
-REJECTED = ROOT / "bench" / "results" / "fifteenth-session-right90-seed2-rejected.npz"
+REJECTED = ROOT / "bench" / "results" / "2026-12-19-turn-right90-seed2-momentum-rejected.npz"
 SISTER = ROOT / "docs" / "results" / "chapter5-6_runs" / "biped_turn_right90_2ms" / "seed_0.npz"
 
 

@@ -1,5 +1,5 @@
-# The ladder of config/solver.yaml at cc319b8 (2026-12-12), before the solve-speed work (issue 11):
-# bench/run.py --settings legacy runs the cases with it, beside today's config/solver.yaml.
+# The ladder of config/solver.yaml at cc319b8 (2026-12-12), before the solve-speed work:
+# bench/run.py --settings legacy runs the cases with it, beside config/solver.yaml.
 ladder:
   eps_start: 1000.0          # first stage (J_initialize)
   factor: 10.0               # eps divided by this per stage
@@ -7,7 +7,7 @@ ladder:
   torque_switch_eps: 1.0     # J_time while eps > this, then J_torque with the time cap
   time_cap_factor: 2.0       # (3.39): sum h <= factor * duration of the previous stage
   tol: 1.0e-6                # Ipopt tol (thesis Chapter 4)
-  mu_strategy: adaptive      # halved the first stage in the prototype
+  mu_strategy: adaptive      # monopod N=50 stage 0: 32 iterations vs monotone's 94-347
   max_iter_first: 3000
   max_iter: 1500
   feasibility_tol: 1.0e-6    # stage success rule: max violation at an acceptable/max_iter point

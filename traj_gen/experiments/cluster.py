@@ -23,7 +23,7 @@ import yaml
 
 from traj_gen.errors import InvalidRequest
 
-CONFIG = Path(__file__).resolve().parents[1] / "config" / "grid.yaml"
+CONFIG = Path(__file__).resolve().parents[2] / "config" / "grid.yaml"
 CLUSTERS = ("local", "slurm")
 SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                      "MKL_NUM_THREADS": "1"}

@@ -41,8 +41,8 @@ iteration callback (casadi); the NL-file backends ignore it. A first solve with 
 options has no previous stage to compare with: its own first 10 iterations are the
 reference (``slow_start_factor``, ``slow_start_grace``; its pace is its mean). Measured on
 the biped's stage 0 at N = 100: iterations of 0.23-0.29 s for the first 40, then 1.3-1.8 s
-once the adaptive barrier update went degenerate (bench/findings.md, 2026-12-16: where the
-biped's solve time went).
+once the adaptive barrier update went degenerate (measured 2026-12-16 from
+the iteration traces, optimize/iteration_profile.py).
 Every pace and grace is the CPU time of the solving thread (time.thread_time; Ipopt and MUMPS
 run in it): what the iterations cost, not the machine's load. Judged on wall time, the same
 seed took other paths on a busier machine (the 2 m/s steady state's seed 1: J 10.13 one day,
@@ -459,7 +459,7 @@ class _PaceGuard:
         and its median 0.33 s; the 90 deg turn's stage 4 crawled in its cold retry (361
         iterations in 1459 s), and its median then let stage 5's warm solve run at 4.6 s per
         iteration; with this reference that solve tripped and the stage took 87 s
-        (bench/findings.md, 2026-12-18: pace guard reference)."""
+        (bench/findings.md, 2026-12-18: the pace guard's reference)."""
         if cfg.slow_warm_factor is None or previous.iterations <= 0:
             return None
         median_ms = (previous.profile or {}).get("cpu_ms_per_iteration")
@@ -530,8 +530,8 @@ def continue_after(cfg: LadderConfig, eps: float) -> list[Stage]:
     ``eps``. Its index is that of the schedule's stage at ``eps``. The stage after it starts
     with cold multipliers: biped 2 m/s steady state, N = 100, seed 0, the first torque stage
     took 18 iterations cold from the interpolated point and 157 warm from the feasibility
-    stage's multipliers (bench/findings.md, 2026-12-18: cold multipliers after the
-    feasibility stage)."""
+    stage's multipliers (bench/findings.md, 2026-12-18: a coarse start for the steady
+    state and the monopod)."""
     full = schedule(cfg)
     below = [st for st in full if st.eps < eps * (1 - 1e-9)]
     if not below:

@@ -2,7 +2,7 @@
 
 Strategies (``strategy`` argument, default from config/solver.yaml):
 
-``uniform``  the thesis literally, with the prototype's fix: q and dq uniformly random within
+``uniform``  the thesis literally, except for the accelerations: q and dq uniformly random within
              their ranges independently at every sample; accelerations and all other
              variables 0.01 (random accelerations leave Ipopt in restoration until max_iter).
 ``consistent`` two random poses qa, qb (uniform within the bounds) joined by a straight
@@ -21,9 +21,10 @@ are 0.01 (in BW and stall torques).
              (a in [0, 0.3], b in [0.7, 1] of it), the base velocity, path and horizontal
              forces turning with it. It is nearly dynamically feasible where the random line
              is not: the biped's 45 deg turn, N = 100, stage 0 took 63 and 111 iterations
-             (seeds 0 and 1) against the line's 847 and 1042 (bench/findings.md, thirteenth
-             session). Without a gait (an apex given as bare numbers) it falls back to
-             ``consistent``, and the trajectory's request says so (``seeding``).
+             (seeds 0 and 1) against the line's 847 and 1042 (bench/findings.md, 2026-12-18:
+             the turn seeded by its apex gait, with an L-BFGS stage 0). Without a gait (an
+             apex given as bare numbers) it falls back to ``consistent``, and the
+             trajectory's request says so (``seeding``).
              Acceleration and deceleration ramp the gait in from rest, or out to it, over
              the same window: q = q_rest + w (q_gait - q_rest) with w a smoothstep from 0 to
              1 (or 1 to 0), the base's speed w times the gait's, forces and torques blended

@@ -70,12 +70,9 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     started = now if started is None else min(started, now)
     pres = prerequisites.pending(request)
     deadline = started + request.time_limit if request.time_limit > 0 else None
-    stop = should_stop or (lambda: False)
+    stopping = should_stop or (lambda: False)
     solving = {"label": request.task}  # which solve an error or a stage belongs to
     iterations = {"n": 0}
-
-    def stopping() -> bool:
-        return stop() or (deadline is not None and time.monotonic() > deadline + 1.0)
 
     def on_stage(stage: StageStats) -> None:
         if solving["label"] == request.task:  # a prerequisite's are in its own recording
@@ -161,10 +158,9 @@ def serve(request: PlanRequest, library: Library | None = None, *,
 
 
 def _time_left(request: PlanRequest, deadline: float | None) -> PlanRequest:
-    """``request`` with what is left of its time limit (not part of its id)."""
+    """``request`` with what is left of its time limit (not part of its id); plan itself
+    ends a solve at its limit, and one already used up fails there with every seed's
+    reason."""
     if deadline is None:
         return request
-    left = deadline - time.monotonic()
-    if left <= 0:
-        raise SolveFailed(f"time_limit: {request.time_limit:g} s used up before the solve")
-    return replace(request, time_limit=left)
+    return replace(request, time_limit=max(deadline - time.monotonic(), 1e-9))
