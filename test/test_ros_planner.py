@@ -1,7 +1,7 @@
 """planner_node with real rclpy nodes in one process: publish + record, library, bad input.
 
 Solving tests (a real monopod hop at tiny N) are in test_ros_solve.py; here the solutions are
-hand-made fixtures (test_io_fixtures.fake_hop) handed to the node's publish-and-record path.
+hand-made fixtures (helpers.fake_hop) handed to the node's publish-and-record path.
 """
 
 from __future__ import annotations

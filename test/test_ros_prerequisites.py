@@ -30,7 +30,7 @@ from traj_gen.io.mcap_io import read_trajectory  # noqa: E402
 from traj_gen.planning.keys import request_key  # noqa: E402
 
 TURN_DEG = 45.0
-# The node's answer matches biped_cases.request("turn", ...): as many attempts as seeds, no limit.
+# The node's answer matches helpers.request("turn", ...): as many attempts as seeds, no limit.
 NODE_PARAMS = {"max_seed_attempts": len(SEEDS), "time_limit": 0.0}
 
 

@@ -2,7 +2,7 @@
 deceleration, a 45 deg right turn and the stitched accel + steady + decel.
 
 One steady-state gait is solved per session and reused as the apex for the other tasks.
-The solves are session fixtures (test/conftest.py, test/biped_cases.py), shared with the
+The solves are session fixtures (test/conftest.py, test/helpers.py), shared with the
 stitcher-node test; the turn is the one the planner node plans from its library
 (``planned_turn``, test_ros_prerequisites.py).
 """
