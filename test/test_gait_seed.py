@@ -18,6 +18,7 @@ from traj_gen.optimize.seeding import seed_problem
 from traj_gen.planning.keys import request_key
 from traj_gen.planning.planner import build_problem
 from traj_gen.request import PlanRequest
+from traj_gen.tasks import validate_request
 from traj_gen.tasks.apex import apex_state
 from traj_gen.tasks.turn import Turn
 from traj_gen.trajectory import Trajectory
@@ -118,8 +119,8 @@ def test_the_gait_file_is_provenance_not_problem(gait):
     bare = {k: v for k, v in extras.items() if k != "gait"}
     assert request_key(turn_request(apex=extras)) == request_key(turn_request(apex=bare))
     with pytest.raises(InvalidRequest) as exc:
-        replace(turn_request(apex={**bare, "gait": 3}), extras={
-            "apex": {**bare, "gait": 3}}).validate()
+        validate_request(replace(turn_request(apex={**bare, "gait": 3}), extras={
+            "apex": {**bare, "gait": 3}}))
     assert exc.value.field == "extras.apex.gait"
 
 

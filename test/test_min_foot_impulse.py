@@ -16,6 +16,7 @@ from traj_gen.optimize.verify import verify_trajectory
 from traj_gen.planning.keys import request_key
 from traj_gen.planning.planner import build_problem
 from traj_gen.request import PlanRequest
+from traj_gen.tasks import validate_request
 from traj_gen.tasks.contact_schedule import contact_windows, window_floors
 
 N = 12
@@ -30,7 +31,7 @@ def steady(nodes: int = N, **extras) -> PlanRequest:
 @pytest.mark.parametrize("value", [0.7, -0.1, "0.2", True, float("nan")])
 def test_share_is_validated_naming_the_field(value):
     with pytest.raises(InvalidRequest) as exc:
-        steady(min_foot_impulse_share=value).validate()
+        validate_request(steady(min_foot_impulse_share=value))
     assert exc.value.field == "extras.min_foot_impulse_share"
     assert "0..0.5" in str(exc.value)
 

@@ -31,6 +31,7 @@ from traj_gen.experiments.records import find_solved
 from traj_gen.experiments.runner import default_resolver, run_experiment
 from traj_gen.planning.keys import request_key
 from traj_gen.request import PlanRequest
+from traj_gen.tasks import validate_request
 
 PRESET_DIR = Path(__file__).resolve().parents[1] / "config" / "experiments"
 PRESETS = sorted(PRESET_DIR.glob("biped_*.yaml"))
@@ -73,7 +74,7 @@ def test_presets_load(path):
     assert exp.thesis.get("section")
     assert exp.source == f"config/experiments/{path.name}"  # not this checkout's path
     if req.task == "steady-state":
-        req.validate()
+        validate_request(req)
         assert exp.prerequisites(req) == []
     else:
         (pre,) = exp.prerequisites(req)

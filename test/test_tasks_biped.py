@@ -22,7 +22,7 @@ from helpers import SPEED, request
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.request import PlanRequest
-from traj_gen.tasks import TASKS, get_task
+from traj_gen.tasks import TASKS, get_task, validate_request
 from traj_gen.tasks.contact_schedule import contact_windows, swing_nodes
 
 # ----- no solver ------------------------------------------------------------------------
@@ -52,7 +52,7 @@ def test_six_phase_schedule_of_figure_5_2():
 def test_validation_names_the_field(task, changes, field):
     req = PlanRequest(**{"robot": "biped", "task": task, **changes})
     with pytest.raises(InvalidRequest) as exc:
-        req.validate()
+        validate_request(req)
     assert exc.value.field == field
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.request import PlanRequest
-from traj_gen.tasks import TASKS, get_task
+from traj_gen.tasks import TASKS, get_task, validate_request
 from traj_gen.tasks.monopod_hop import MonopodHopParams
 
 
@@ -40,13 +40,13 @@ def test_contact_window_of_the_thesis():
 def test_request_validation_names_the_field(changes, field):
     req = PlanRequest(**changes)
     with pytest.raises(InvalidRequest) as exc:
-        req.validate()
+        validate_request(req)
     assert exc.value.field == field
     assert "allowed" in str(exc.value)
 
 
 def test_valid_request_and_round_trip():
-    req = PlanRequest(extras={"flight_time": 0.1}).validate()
+    req = validate_request(PlanRequest(extras={"flight_time": 0.1}))
     assert PlanRequest.from_dict(req.to_dict()) == req
     params = get_task("monopod-hop").params(req)
     assert params.flight_time == 0.1 and params.speed == 1.0  # target_speed None: default

@@ -22,6 +22,7 @@ from traj_gen.optimize.backends.casadi_backend import CasadiBackend
 from traj_gen.optimize.backends.pyomo_converter import CasadiNLP, convert
 from traj_gen.planning.planner import build_problem
 from traj_gen.request import PlanRequest
+from traj_gen.tasks import validate_request
 
 # ---------------------------------------------------------------------------------------
 # helpers
@@ -108,7 +109,7 @@ def _problem(robot: str, nodes: int):
     else:
         req = PlanRequest(robot="monopod", task="monopod-hop", nodes=nodes, target_speed=1.0,
                           backend="casadi")
-    problem, _, _ = build_problem(req.validate())
+    problem, _, _ = build_problem(validate_request(req))
     return problem
 
 
