@@ -2,7 +2,7 @@
 # the same 4.0 m/s apex (mu 0.2 gait): at mu 0.2 no such turn fits the preset's horizon
 # (biped_turn_right45_4ms). Positive turn_angle = right turn = psi decreasing
 # (traj_gen/tasks/turn.py). Prerequisite: the 4.0 m/s gait.
-name: biped_turn_right45_4ms_mu1
+name: biped_turn_right45_4ms_mu1_apex_mu02
 thesis: {section: "6.3.1, Table 6.1", reference: turn_45_4.0}
 task: turn
 turn_angle: 45           # deg, + right / - left
