@@ -322,15 +322,6 @@ def targets(summary: dict[str, Any], goals: dict[str, Any]) -> list[dict[str, An
                     None if rate is None else 100 * rate, "%", full and req.get("nodes") == 100,
                     _setting(req), None if rate is None else rate >= sg,
                     f"{s['successes']}/{s['n']} seeds")
-    goal = goals.get("cone_faster_pct", 39.0)
-    for row in summary["ratios"]["cone_vs_pyramid"]:
-        req = reqs.get(row["cone"], {})
-        m = row["cone_faster_pct"]
-        add(f"cone faster than pyramid ({row['group']}, {row['backend']})",
-            f">= {goal:g} % faster", m, "%", req.get("final_eps") == 1e-4, _setting(req),
-            None if m is None else m >= goal,
-            "no seed where both succeeded" if m is None else
-            f"{m - goal:+.0f} points ({len(row['seeds_both_ok'])} seeds)")
     goal = goals.get("speedup_vs_legacy", 6.0)
     for row in summary["ratios"].get("settings") or []:
         req = reqs.get(row["case"], {})

@@ -79,6 +79,5 @@ targets:
   steady_median_s: 240.0            # biped 2 m/s steady state, N = 100, full ladder
   biped_build_s: 5.0                # biped N = 100 to a ready solver (10 s until 2026-12-18)
   speedup_vs_legacy: 6.0            # config/solver.yaml against bench/settings/legacy.yaml, biped
-  cone_faster_pct: 39.0             # cone at least 39 % faster than pyramid, same seeds
   monopod_success: 0.8              # success from random seeds
   biped_success: 0.5

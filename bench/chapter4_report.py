@@ -63,8 +63,10 @@ DISCUSSION = ["""
   mean speed is 0.54 m/s, and the complementarity no longer forces the force onto the cone.
   That is a property of summing the complementarity over collocation points, not a solver
   error (the verifier checks the same summed quantity and passes).
-* **Cone vs pyramid time.** The thesis and the ICRA 2021 paper report the cone as the cheaper
-  model (at least 39 % faster). Here the median cone / pyramid ratio over the same seeds is
+* **Cone vs pyramid time.** The thesis calls the cone "significantly more computationally
+  efficient" (its abstract) on the strength of Table 4.1's problem sizes: 1200 fewer
+  variables, 600 fewer equality constraints and 200 fewer complementarities; it gives no
+  solve-time figure. Here the median cone / pyramid ratio over the same seeds is
   given above: the cone is faster on some seeds and slower on others, and the spread between
   seeds is larger than the difference between the models. Per iteration the cone is not
   cheaper: it has fewer variables but its trigonometric coupling (lambda_xy = lt (cos, sin))
