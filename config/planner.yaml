@@ -27,3 +27,5 @@ stitcher:
     library_folder: "~/.local/share/traj_gen/library"
     join_tolerance: 0.001       # max abs state jump at a join, SI units
     animate: true
+    # Requests that may wait behind the running stitch; one more is refused ("queue full").
+    max_queue: 4
