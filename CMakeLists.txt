@@ -25,6 +25,51 @@ if(NOT tf2_msgs_FOUND)
   add_subdirectory(third_party/tf2_msgs)
 endif()
 
+# The interfaces' Python library exports the include folder of the numpy it is compiled
+# against (rosidl_generator_py: target_include_directories(... PUBLIC
+# ${Python3_NumPy_INCLUDE_DIRS})). With `make setup` run in a workspace's src/traj_gen, as
+# docs/ros.md does, that numpy is in .venv/ inside this source tree, and CMake refuses to
+# install an export that names a path in the source tree ("which is prefixed in the source
+# directory"). Such paths are kept for this build only ($<BUILD_INTERFACE:...>): a package
+# that links the installed library compiles against its own numpy, as rosidl does.
+function(traj_gen_build_only_source_includes dir)
+  get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+  set(mended "")
+  foreach(target IN LISTS targets)
+    get_target_property(type ${target} TYPE)
+    if(type STREQUAL "UTILITY")
+      continue()
+    endif()
+    get_target_property(includes ${target} INTERFACE_INCLUDE_DIRECTORIES)
+    if(NOT includes)
+      continue()
+    endif()
+    set(kept "")
+    set(changed FALSE)
+    foreach(path IN LISTS includes)
+      string(FIND "${path}/" "${CMAKE_SOURCE_DIR}/" at)
+      if(at EQUAL 0)
+        list(APPEND kept "$<BUILD_INTERFACE:${path}>")
+        set(changed TRUE)
+      else()
+        list(APPEND kept "${path}")
+      endif()
+    endforeach()
+    if(changed)
+      set_property(TARGET ${target} PROPERTY INTERFACE_INCLUDE_DIRECTORIES "${kept}")
+      list(APPEND mended ${target})
+    endif()
+  endforeach()
+  if(mended)
+    list(JOIN mended ", " mended)
+    message(STATUS "include paths in the source tree, for this build only: ${mended}")
+  endif()
+endfunction()
+traj_gen_build_only_source_includes(msg_defs)
+if(NOT tf2_msgs_FOUND)
+  traj_gen_build_only_source_includes(third_party/tf2_msgs)
+endif()
+
 ament_package_xml()
 # The Python package, with the console scripts of setup.cfg in lib/traj_gen (`ros2 run`).
 ament_python_install_package(${PROJECT_NAME} SCRIPTS_DESTINATION lib/${PROJECT_NAME})
