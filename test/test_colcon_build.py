@@ -69,8 +69,12 @@ def documented_steps() -> dict[int, list[str]]:
 def fresh_env(**extra: str) -> dict[str, str]:
     """A new user's shell: nothing activated or sourced (this test's own venv, ROS paths and
     the pytest process's PYTHONPATH left out)."""
+    # (_ROS_WHEELS_BOOTSTRAP_COMPLETE: set by the ROS wheels' bootstrapper of this test's
+    # venv once it has put that venv's lib/ on LD_LIBRARY_PATH; inherited, it would stop the
+    # clone's venv from doing the same for its own.)
     dropped = ("VIRTUAL_ENV", "PYTHONPATH", "PYTHONHOME", "AMENT_PREFIX_PATH",
-               "CMAKE_PREFIX_PATH", "COLCON_PREFIX_PATH", "LD_LIBRARY_PATH")
+               "CMAKE_PREFIX_PATH", "COLCON_PREFIX_PATH", "LD_LIBRARY_PATH",
+               "_ROS_WHEELS_BOOTSTRAP_COMPLETE")
     env = {k: v for k, v in os.environ.items()
            if k not in dropped and not k.startswith(("PYTEST_", "COLCON_"))}
     env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "/usr/bin:/bin").split(os.pathsep)
@@ -105,7 +109,7 @@ def plan_request():
     return request
 
 
-def ask_plan(timeout: float):
+def ask_plan(planner: subprocess.Popen, log: Path, timeout: float):
     """~/plan of the planner started from install/, from a client node of this process."""
     from rclpy.node import Node
     from traj_gen_msgs.srv import PlanTrajectory
@@ -115,7 +119,10 @@ def ask_plan(timeout: float):
     node = Node("colcon_test_client", context=context)
     try:
         client = node.create_client(PlanTrajectory, "/planner/plan")
-        assert client.wait_for_service(timeout_sec=120.0), "no /planner/plan in 120 s"
+        deadline = time.monotonic() + 120.0
+        while not client.wait_for_service(timeout_sec=1.0):
+            assert planner.poll() is None, f"the planner ended:\n{log.read_text()[-4000:]}"
+            assert time.monotonic() < deadline, f"no /planner/plan in 120 s:\n{log.read_text()}"
         future = client.call_async(plan_request())
         rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
         assert future.done(), f"no answer to ~/plan in {timeout:.0f} s"
@@ -181,7 +188,7 @@ def test_documented_colcon_workflow_builds_and_the_installed_planner_answers(tmp
                                    text=True)
     try:
         start = time.monotonic()
-        answer = ask_plan(timeout=900.0)
+        answer = ask_plan(planner, node_log, timeout=900.0)
         print(f"planner from install/: ~/plan answered in {time.monotonic() - start:.0f} s "
               f"(start included): {answer.message}")
         assert answer.success, answer.message + "\n" + node_log.read_text()[-3000:]
