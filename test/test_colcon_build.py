@@ -111,6 +111,7 @@ def plan_request():
 
 def ask_plan(planner: subprocess.Popen, log: Path, timeout: float):
     """~/plan of the planner started from install/, from a client node of this process."""
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from traj_gen_msgs.srv import PlanTrajectory
 
@@ -124,7 +125,10 @@ def ask_plan(planner: subprocess.Popen, log: Path, timeout: float):
             assert planner.poll() is None, f"the planner ended:\n{log.read_text()[-4000:]}"
             assert time.monotonic() < deadline, f"no /planner/plan in 120 s:\n{log.read_text()}"
         future = client.call_async(plan_request())
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.spin_until_future_complete(future, timeout_sec=timeout)
+        executor.shutdown()
         assert future.done(), f"no answer to ~/plan in {timeout:.0f} s"
         return future.result()
     finally:
