@@ -74,5 +74,9 @@ ament_package_xml()
 # The Python package, with the console scripts of setup.cfg in lib/traj_gen (`ros2 run`).
 ament_python_install_package(${PROJECT_NAME} SCRIPTS_DESTINATION lib/${PROJECT_NAME})
 install(DIRECTORY config launch DESTINATION share/${PROJECT_NAME})
+# The package finds its config/ (robots, solver settings, presets) next to itself, as in the
+# source tree (the parent folder of traj_gen/): there too, or an installed planner knows no
+# robot ("unknown robot 'monopod'; known: ").
+install(DIRECTORY config DESTINATION ${PYTHON_INSTALL_DIR})
 
 ament_package()
