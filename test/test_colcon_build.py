@@ -199,12 +199,18 @@ def test_documented_colcon_workflow_builds_and_the_installed_planner_answers(tmp
         assert answer.stats.verified
         library = home / ".local" / "share" / "traj_gen" / "library"
         assert Path(answer.mcap_path).parent == library and Path(answer.mcap_path).is_file()
-        # The interfaces the running node loaded are install/'s, not the clone venv's.
+        # The interfaces' Python extension modules the running node loaded are install/'s.
+        # (Their C libraries may be install/'s or those of the venv's own build of the same
+        # msg_defs/: the wheels' bootstrapper reorders LD_LIBRARY_PATH; docs/ros.md.)
         maps = Path(f"/proc/{planner.pid}/maps")
         if maps.exists():
-            loaded = {line.split()[-1] for line in maps.read_text().splitlines()
+            loaded = {Path(line.split()[-1]) for line in maps.read_text().splitlines()
                       if "traj_gen_msgs" in line and line.split()[-1].startswith("/")}
-            assert loaded and all(Path(p).is_relative_to(install) for p in loaded), loaded
+            modules = {p for p in loaded if p.parent.name == "traj_gen_msgs"}
+            assert modules and all(p.is_relative_to(install) for p in modules), modules
+            venv_lib = clone / ".venv" / "lib"
+            assert all(p.is_relative_to(install) or p.parent == venv_lib for p in loaded), \
+                loaded
     finally:
         planner.send_signal(signal.SIGINT)  # Ctrl-C
         try:
