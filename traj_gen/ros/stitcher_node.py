@@ -6,10 +6,10 @@ joined by traj_gen.stitch.stitch (which checks every join), and the result is pu
 this node's topics (~/joint_trajectory, ... the same set as the planner's) and recorded to the
 library. The node does not care which task produced a segment.
 
-Requests are stitched one at a time, first come first served, through the planner's queue
-(traj_gen.ros.solve_queue): a request with a bad field is answered at once; every other one
-waits its turn in a FIFO queue of at most ``max_queue`` requests behind the running one (a
-further one is refused, "queue full: ... (max_queue = N) ..."). The stitches run in the
+Requests are stitched one at a time, first come first served, in a queue of the planner's
+kind (traj_gen.ros.solve_queue): a request with a bad field is answered at once; every other
+one waits its turn in a FIFO queue of at most ``max_queue`` requests behind the running one
+(a further one is refused, "queue full: ... (max_queue = N) ..."). The stitches run in the
 queue's worker thread; the service callback is a coroutine that waits for its job without
 holding an executor thread, as the planner's do.
 """
@@ -28,7 +28,7 @@ from traj_gen.errors import InvalidRequest
 from traj_gen.io.library import DEFAULT_FOLDER, Library, is_id, trajectory_id
 from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info, write_trajectory
 from traj_gen.ros import convert
-from traj_gen.ros.planner_node import TICK, _NextWakeup
+from traj_gen.ros.planner_node import TICK, _NextWakeup  # the planner's wake-ups, shared
 from traj_gen.ros.publishing import SolutionPublisher
 from traj_gen.ros.solve_queue import Job, QueueFull, SolveQueue
 from traj_gen.stitch import DEFAULT_JOIN_TOLERANCE, stitch
