@@ -21,6 +21,8 @@ planner:
       monopod_hop: 0
     # Play TF, wrenches and markers in real time after each solution (for rviz2 / Foxglove).
     animate: true
+    # Requests that may wait behind the running solve (FIFO); one more is refused ("queue full").
+    max_queue: 4
 
 stitcher:
   ros__parameters:

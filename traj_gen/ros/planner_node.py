@@ -13,11 +13,11 @@ records. Requests are solved one at a time, first come first served (traj_gen.ro
 a request with a bad field is answered at once; every other one waits its turn in a FIFO queue
 of at most ``max_queue`` waiting requests (a further one is refused, "queue full: ..."). The
 solves run in the queue's worker thread. The service and action callbacks are coroutines that
-wait for their job without holding an executor thread (``_next_wakeup``), so waiting clients,
-cancel requests and new goals are all served while a solve runs. A waiting goal gets feedback
-with its place in the line and can be canceled (it leaves the line); a service request that
-waits longer than its time limit is answered with how long it waited, and a request that gets
-its turn solves with what is left of its time limit.
+wait for their job without holding an executor thread (``solve_queue.NextWakeup``), so
+waiting clients, cancel requests and new goals are all served while a solve runs. A waiting
+goal gets feedback with its place in the line and can be canceled (it leaves the line); a
+service request that waits longer than its time limit is answered with how long it waited,
+and a request that gets its turn solves with what is left of its time limit.
 
 Acceleration, deceleration and turn need the apex of a steady-state gait. Unless the request
 names one (extras ``apex`` / ``apex_from``), ``serve`` resolves it inside the same request
@@ -47,7 +47,7 @@ from traj_gen.planning.prerequisites import pending
 from traj_gen.planning.serve import Served, serve
 from traj_gen.ros import convert
 from traj_gen.ros.publishing import SolutionPublisher
-from traj_gen.ros.solve_queue import Job, QueueFull, SolveQueue
+from traj_gen.ros.solve_queue import TICK, Job, NextWakeup, QueueFull, SolveQueue
 from traj_gen.trajectory import Trajectory
 
 NODE_NAME = "planner"
@@ -96,17 +96,7 @@ def _param_key(task: str) -> str:
     return task.replace("-", "_")
 
 
-class _NextWakeup:
-    """Awaiting this gives the executor thread back; the coroutine goes on at the executor's
-    next wake-up (rclpy re-runs unfinished tasks each time it wakes: on any ROS event, the
-    queue's guard condition or the node's tick timer)."""
-
-    def __await__(self) -> Any:
-        yield
-
-
 QUEUED = "queued"  # Feedback.solve while a goal waits
-TICK = 0.25  # s: how often waiting callbacks look at their time limit at the latest
 
 
 class PlannerNode(Node):
@@ -306,7 +296,7 @@ class PlannerNode(Node):
                 late = Outcome(False, self._late_message(limit, job.waited, place))
                 if self.queue.withdraw(job, late):
                     break
-            await _NextWakeup()
+            await NextWakeup()
         return self._waited_note(job.outcome, job).fill(response)
 
     async def _on_goal(self, goal_handle: Any) -> Any:
@@ -338,7 +328,7 @@ class PlannerNode(Node):
                                "nothing was solved", canceled=True)
                 if self.queue.withdraw(job, gone):
                     break
-            await _NextWakeup()
+            await NextWakeup()
         outcome = job.outcome
         result = self._waited_note(outcome, job).fill(PlanAction.Result())
         if outcome.canceled and goal_handle.is_cancel_requested:

@@ -25,6 +25,17 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+TICK = 0.25  # s: how often waiting callbacks look at their time limit at the latest
+
+
+class NextWakeup:
+    """Awaiting this gives the executor thread back; the coroutine goes on at the executor's
+    next wake-up (rclpy re-runs unfinished tasks each time it wakes: on any ROS event, the
+    queue's guard condition or the node's tick timer). Plain Python: no rclpy needed."""
+
+    def __await__(self) -> Any:
+        yield
+
 
 @dataclass(eq=False)
 class Job:

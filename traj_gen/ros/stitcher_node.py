@@ -28,9 +28,8 @@ from traj_gen.errors import InvalidRequest
 from traj_gen.io.library import DEFAULT_FOLDER, Library, is_id, trajectory_id
 from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info, write_trajectory
 from traj_gen.ros import convert
-from traj_gen.ros.planner_node import TICK, _NextWakeup  # the planner's wake-ups, shared
 from traj_gen.ros.publishing import SolutionPublisher
-from traj_gen.ros.solve_queue import Job, QueueFull, SolveQueue
+from traj_gen.ros.solve_queue import TICK, Job, NextWakeup, QueueFull, SolveQueue
 from traj_gen.stitch import DEFAULT_JOIN_TOLERANCE, stitch
 from traj_gen.trajectory import Trajectory
 
@@ -108,7 +107,7 @@ class StitcherNode(Node):
             self.get_logger().warning(f"stitch refused: {exc}")
             return _answer(False, str(exc))
         while not job.finished:
-            await _NextWakeup()
+            await NextWakeup()
         answer = job.outcome
         if isinstance(answer, BaseException):  # run() answers its own errors: a last resort
             answer = _answer(False, f"internal error: {type(answer).__name__}: {answer}")
