@@ -100,6 +100,7 @@ experiments:
   # ---- Chapter 6, Table 6.2 (right turns at 2 m/s) --------------------------------------
   # The table has no slip-variance row. Overshoot: the thesis gives only a range, and two
   # inconsistent ones: 16.23-24.65 deg (Section 6.3.2) and 5.26-14.12 deg (Section 6.4).
+  # Slip share of contact: only the range of the text, 97.75-100 % (Section 6.3.2).
   turn_22.5_2.0:
     source: "Table 6.2; overshoot range: Sections 6.3.2 and 6.4"
     duration_mean_ms: 331.67
@@ -110,6 +111,7 @@ experiments:
     contact_var_ms: 1.64
     slip_mean_ms: 133.39
     overshoot_range_deg: [16.23, 24.65]
+    slip_share_of_contact_range_pct: [97.75, 100.0]
   turn_30_2.0:
     source: "Table 6.2; overshoot range: Sections 6.3.2 and 6.4"
     duration_mean_ms: 353.46
@@ -120,6 +122,7 @@ experiments:
     contact_var_ms: 1.79
     slip_mean_ms: 129.39
     overshoot_range_deg: [16.23, 24.65]
+    slip_share_of_contact_range_pct: [97.75, 100.0]
   turn_60_2.0:
     source: "Table 6.2; overshoot range: Sections 6.3.2 and 6.4"
     duration_mean_ms: 484.77
@@ -130,6 +133,7 @@ experiments:
     contact_var_ms: 0.92
     slip_mean_ms: 150.12
     overshoot_range_deg: [16.23, 24.65]
+    slip_share_of_contact_range_pct: [97.75, 100.0]
   turn_90_2.0:
     source: "Table 6.2; overshoot range: Sections 6.3.2 and 6.4"
     duration_mean_ms: 566.43
@@ -140,6 +144,7 @@ experiments:
     contact_var_ms: 3.16
     slip_mean_ms: 224.61
     overshoot_range_deg: [16.23, 24.65]
+    slip_share_of_contact_range_pct: [97.75, 100.0]
 
   # ---- Chapter 6.3.3, left turns at 2 m/s: figures only --------------------------------
   turn_left_2.0:

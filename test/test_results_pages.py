@@ -154,3 +154,20 @@ def test_turn_durations_respect_the_friction_limit():
         cell = row.strip("|").split("|")[4].strip()
         assert float(cell.split()[0]) == pytest.approx(1e3 * sum(minima) / len(minima),
                                                        abs=0.006)
+
+
+def test_side_by_side_counts_its_own_cells_per_surface():
+    """Each surface's count of cells within 25 % is what its table shows: the cells with a
+    thesis value in brackets, not bold, over the counted columns."""
+    text = (RESULTS / "chapter5-6.md").read_text()
+    body = text.split("## Side by side with the thesis\n", 1)[1].split("\n## ", 1)[0]
+    surfaces = body.split("\n### mu = ")[1:]
+    assert surfaces and surfaces[0].startswith("1:"), "the mu 1.0 table comes first"
+    for block in surfaces:
+        within, compared = map(int, re.search(r"Within 25 % of the thesis: (\d+) of (\d+)",
+                                              block).groups())
+        rows = [line.strip("|").split("|") for line in block.splitlines()
+                if line.startswith("| biped_")]
+        cells = [c.strip() for row in rows for c in row[2:-2]
+                 if "(" in c and not c.strip().startswith("-")]
+        assert compared == len(cells) and within == sum(not c.startswith("**") for c in cells)

@@ -280,3 +280,14 @@ def test_side_by_side_cells_flag_what_is_over_25_percent_off():
     assert _side_cell([100.0, 110.0], 100.0) == "105.00 +- 5.00 (100.00)"
     assert _side_cell([880.0], 390.2) == "**880.00 +- 0.00** (390.20)"
     assert _side_cell([], 390.2) == "- (390.20)" and _side_cell([1.0], None) == "1.00 +- 0.00"
+
+
+def test_side_by_side_compares_with_the_ranges_of_the_text():
+    from traj_gen.experiments.report import _compare
+
+    # Table 6.2's slip share is a range in the text (97.75-100 %), the left turns'
+    # undershoot too (36.23-39.76 deg): within means inside the range widened by 25 %.
+    assert _compare([99.0], [97.75, 100.0]) == ("99.00 +- 0.00 (97.75 to 100.00)", True)
+    assert _compare([28.0], [36.23, 39.76])[1] is True  # 28 >= 0.75 * 36.23
+    assert _compare([20.0], [36.23, 39.76]) == ("**20.00 +- 0.00** (36.23 to 39.76)", False)
+    assert _compare([1.0], None) == ("1.00 +- 0.00", None)

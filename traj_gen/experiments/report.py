@@ -259,52 +259,112 @@ def _thesis_ref(index: dict[str, Any], refs: dict[str, Any]) -> tuple[str | None
 DIFFERS = 0.25  # |ours - thesis| / thesis above which the side-by-side table flags a cell
 
 
-def _side_cell(values: list[float], thesis: float | None) -> str:
-    """``mean +- std (thesis)``, flagged with ``**`` when the mean is > 25 % off the thesis."""
+def _compare(values: list[float], thesis: Any) -> tuple[str, bool | None]:
+    """``mean +- std (thesis)`` and whether the mean is within 25 % of the thesis (None: no
+    reference or no value). ``thesis`` is a number, or a range [lo, hi] the text gives
+    (within: inside [lo (1 - 25 %), hi (1 + 25 %)]); the cell is bold when it is not."""
+    ref = None if thesis is None else f"({_fmt(thesis)})"
     if not values:
-        return "-" if thesis is None else f"- ({_fmt(thesis)})"
+        return ("-" if ref is None else f"- {ref}"), None
     mean, _, std = _stats(values)
     cell = f"{_fmt(mean)} +- {_fmt(std)}"
     if thesis is None:
-        return cell
-    off = thesis != 0 and abs(mean - thesis) / abs(thesis) > DIFFERS
-    return f"**{cell}** ({_fmt(thesis)})" if off else f"{cell} ({_fmt(thesis)})"
+        return cell, None
+    if isinstance(thesis, (list, tuple)):
+        lo, hi = sorted(float(v) for v in thesis)
+        within = lo * (1 - DIFFERS) <= mean <= hi * (1 + DIFFERS)
+    else:
+        within = thesis == 0 or abs(mean - thesis) / abs(thesis) <= DIFFERS
+    return (f"{cell} {ref}" if within else f"**{cell}** {ref}"), within
+
+
+def _side_cell(values: list[float], thesis: Any) -> str:
+    """``mean +- std (thesis)``, flagged with ``**`` when the mean is > 25 % off the thesis."""
+    return _compare(values, thesis)[0]
+
+
+def _reference(ref: dict[str, Any], key: str) -> Any:
+    """The thesis's value for ``key``: a number (``key``), else the range its text gives
+    (``<key>`` with ``_pct`` / ``_deg`` / ``_m_s2`` read as ``_range_...``)."""
+    if key in ref:
+        return ref[key]
+    stem, _, unit = key.rpartition("_")
+    return ref.get(f"{stem}_range_{unit}")
+
+
+def _rate_reference(index: dict[str, Any], refs: dict[str, Any]) -> Any:
+    task = (index.get("request") or {}).get("task")
+    if task == "acceleration":
+        return (refs.get("acceleration") or {}).get("acceleration_rate_range_m_s2")
+    if task == "deceleration":
+        return (refs.get("deceleration") or {}).get("deceleration_rate_range_m_s2")
+    return None
+
+
+SURFACES = {1.0: "the sticky surface, our reading of Chapters 5 and 6 (the main table)",
+            0.2: "the slippery surface"}
 
 
 def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
                  refs: dict[str, Any]) -> list[str]:
-    """One row per experiment: seeds solved of tried and the Table 6.1 / 6.2 columns, ours
-    (mean +- std over the solved seeds) with the thesis's value in brackets."""
+    """One table per surface (mu), one row per experiment: seeds solved of tried and the
+    Table 6.1 / 6.2 columns, ours (mean +- std over the solved seeds) with the thesis's value
+    in brackets, and how many of the compared cells are within 25 % of the thesis."""
     lines = ["## Side by side with the thesis", "",
              "Ours: mean +- std (population) over the solved seeds; the thesis's mean in "
-             f"brackets; **bold**: more than {100 * DIFFERS:.0f} % off the thesis (the "
-             "experiment's notes say why, or what was tried). Times in ms.", "",
+             "brackets, or the range its text gives; **bold**: more than "
+             f"{100 * DIFFERS:.0f} % off the thesis (outside the range widened by "
+             f"{100 * DIFFERS:.0f} %; the experiment's notes say why, or what was tried). "
+             "Times in ms. The thesis states no mu for Chapters 5 and 6; mu 1.0, Chapter 4's "
+             "sticky surface, is our reading of it (the friction budget below: at mu 0.2 no "
+             "turn can be as short as the thesis's).", "",
              "The last two columns count contact by the forces alone (a foot is in contact "
              "when loaded, without the 1 cm band; docs/analysis.md), against the same thesis "
-             "columns.", "",
+             "columns. Undershoot is the left turns' initial turn the wrong way (Section "
+             "6.3.3); rate is the acceleration's or deceleration's net rate (Section 5.2.2).", "",
              "Seeds are seeded by the random line (`line`, the thesis's random start) or, "
              "since 2026-12-18, the turns by their apex's gait (`gait`; "
-             "docs/formulation.md, \"Seeding\"); the count of each is beside the seeds.", "",
-             "| experiment | seeds solved / tried | duration | air | contact | slip | "
-             "slip share [% of contact] | overshoot [deg] | contact by load | "
-             "slip share by load [% of loaded time] |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "docs/formulation.md, \"Seeding\"); the count of each is beside the seeds.", ""]
+    header = ["| experiment | seeds solved / tried | duration | air | contact | slip | "
+              "slip share [% of contact] | overshoot [deg] | undershoot [deg] | "
+              "rate [m/s^2] | contact by load | slip share by load [% of loaded time] |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    by_mu: dict[float, list] = {}
     for index, sums in loaded:
-        _, ref = _thesis_ref(index, refs)
-        cells = [_side_cell([1e3 * s[key] for s in sums.values()],
-                            ref.get(f"{THESIS_KEYS[key]}_mean_ms")) for _, key, _ in ROWS]
-        cells.append(_side_cell([100 * s["slip_share_of_contact"] for s in sums.values()],
-                                ref.get("slip_share_of_contact_pct")))
-        turns = [s["turn_system"]["overshoot_deg"] for s in sums.values() if "turn_system" in s]
-        cells.append(_side_cell(turns, ref.get("overshoot_deg")) if turns else "-")
-        cells.append(_side_cell([1e3 * s["loaded_time"] for s in sums.values()],
-                                ref.get("contact_mean_ms")))
-        cells.append(_side_cell([100 * s["slip_share_of_load"] for s in sums.values()],
-                                ref.get("slip_share_of_contact_pct")))
-        mix = f" ({_seeding_mix(sums)})" if sums else ""
-        lines.append(f"| {index['experiment']} | {index['success_count']} / "
-                     f"{index['seed_count']}{mix} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
+        by_mu.setdefault(float((index.get("request") or {}).get("mu", 0.2)), []).append(
+            (index, sums))
+    for mu in sorted(by_mu, reverse=True):
+        rows, verdicts = [], []
+        for index, sums in by_mu[mu]:
+            _, ref = _thesis_ref(index, refs)
+            seeds = list(sums.values())
+            turns = [s["turn_system"] for s in seeds if "turn_system" in s]
+            compared = [_compare([1e3 * s[key] for s in seeds],
+                                 ref.get(f"{THESIS_KEYS[key]}_mean_ms")) for _, key, _ in ROWS]
+            compared.append(_compare([100 * s["slip_share_of_contact"] for s in seeds],
+                                     _reference(ref, "slip_share_of_contact_pct")))
+            compared.append(_compare([t["overshoot_deg"] for t in turns],
+                                     _reference(ref, "overshoot_deg")) if turns else ("-", None))
+            compared.append(_compare([t["undershoot_deg"] for t in turns],
+                                     _reference(ref, "undershoot_deg")) if turns else ("-", None))
+            rate_ref = _rate_reference(index, refs)
+            compared.append(_compare([abs(s["net_rate"]) for s in seeds], rate_ref)
+                            if rate_ref is not None else ("-", None))
+            compared.append(_compare([1e3 * s["loaded_time"] for s in seeds],
+                                     ref.get("contact_mean_ms")))
+            compared.append(_compare([100 * s["slip_share_of_load"] for s in seeds],
+                                     _reference(ref, "slip_share_of_contact_pct")))
+            verdicts += [v for _, v in compared[:-2] if v is not None]
+            mix = f" ({_seeding_mix(sums)})" if sums else ""
+            rows.append(f"| {index['experiment']} | {index['success_count']} / "
+                        f"{index['seed_count']}{mix} | "
+                        + " | ".join(c for c, _ in compared) + " |")
+        name = SURFACES.get(mu, "")
+        lines += [f"### mu = {mu:g}" + (f": {name}" if name else ""), "",
+                  f"Within 25 % of the thesis: {sum(verdicts)} of {len(verdicts)} compared "
+                  "cells (the two by-load columns not counted: they restate contact and slip "
+                  "share).", "", *header, *rows, ""]
+    return lines
 
 
 def friction_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
