@@ -284,6 +284,12 @@ def targets(summary: dict[str, Any], goals: dict[str, Any]) -> list[dict[str, An
                      "comparable": comparable, "setting": setting,
                      "met": met if comparable else None, "distance": distance})
 
+    def time_target(target: str, m: float | None, goal: float, comp: bool,
+                    setting: str) -> None:
+        add(target, f"<= {goal:g} s median", m, "s", comp, setting,
+            None if m is None else m <= goal,
+            "no successful seed" if m is None else f"{m / goal:.2f}x the target")
+
     for case, per in cases.items():
         req = reqs.get(case, {})
         task = req.get("task")
@@ -291,32 +297,23 @@ def targets(summary: dict[str, Any], goals: dict[str, Any]) -> list[dict[str, An
         for backend, s in per.items():
             rate = s["successes"] / s["n"] if s["n"] else None
             if task == "monopod-hop":
-                goal = goals.get("monopod_hop_median_s", 20.0)
-                m = s["ladder_median_s"]
                 comp = full and req.get("nodes") == 50
-                add(f"monopod hop time ({case}, {backend})", f"<= {goal:g} s median", m, "s",
-                    comp, _setting(req), None if m is None else m <= goal,
-                    "no successful seed" if m is None else f"{m / goal:.2f}x the target")
+                time_target(f"monopod hop time ({case}, {backend})", s["ladder_median_s"],
+                            goals.get("monopod_hop_median_s", 20.0), comp, _setting(req))
                 sg = goals.get("monopod_success", 0.8)
                 add(f"monopod hop success ({case}, {backend})", f">= {100 * sg:.0f} %",
                     None if rate is None else 100 * rate, "%", comp, _setting(req),
                     None if rate is None else rate >= sg,
                     f"{s['successes']}/{s['n']} seeds")
             elif req.get("robot") == "biped":
+                comp = full and req.get("nodes") == 100
                 if task == "steady-state":
-                    goal = goals.get("steady_median_s", 240.0)
-                    m = s["ladder_median_s"]
-                    comp = full and req.get("nodes") == 100
-                    add(f"biped steady-state time ({case}, {backend})", f"<= {goal:g} s median",
-                        m, "s", comp, _setting(req), None if m is None else m <= goal,
-                        "no successful seed" if m is None else f"{m / goal:.2f}x the target")
+                    time_target(f"biped steady-state time ({case}, {backend})",
+                                s["ladder_median_s"], goals.get("steady_median_s", 240.0),
+                                comp, _setting(req))
                 if task == "turn":
-                    goal = goals.get("turn_median_s", 300.0)
-                    m = s["ladder_median_s"]
-                    comp = full and req.get("nodes") == 100
-                    add(f"biped turn time ({case}, {backend})", f"<= {goal:g} s median", m, "s",
-                        comp, _setting(req), None if m is None else m <= goal,
-                        "no successful seed" if m is None else f"{m / goal:.2f}x the target")
+                    time_target(f"biped turn time ({case}, {backend})", s["ladder_median_s"],
+                                goals.get("turn_median_s", 300.0), comp, _setting(req))
                 sg = goals.get("biped_success", 0.5)
                 add(f"biped success ({case}, {backend})", f">= {100 * sg:.0f} %",
                     None if rate is None else 100 * rate, "%", full and req.get("nodes") == 100,

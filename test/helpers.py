@@ -281,3 +281,64 @@ def record_and_deliver(planner: Any, traj: Trajectory, tid: str, path: Path) -> 
     records = trajectory_records(traj, stamp, ns, tid, None)
     planner.library.record(traj, tid, path, stamp_ns=stamp, namespace=ns, records=records)
     return planner.deliver(Served(traj, tid, path, False, "", stamp, records))
+
+
+# ----- a stitcher node and its clients in one process -----------------------------------------
+
+STAMP = 1_700_000_000_000_000_000  # ns: the recordings' stamp in the stitcher tests
+
+
+def segments(tmp_path: Path) -> tuple[Any, list[str]]:
+    """accel + steady + decel stand-ins recorded into a library under ``tmp_path`` (monopod
+    hops: the stitcher must not care about tasks); the library and the three ids."""
+    from traj_gen.io.library import Library
+    from traj_gen.io.mcap_io import write_trajectory
+
+    lib = Library(tmp_path / "lib")
+    ids = []
+    for k, task in enumerate(("acceleration", "steady-state", "deceleration")):
+        tid = f"{k:016x}"
+        write_trajectory(lib.path_for(task, tid), fake_hop(nodes=8, task=task), STAMP,
+                         trajectory_id=tid)
+        ids.append(tid)
+    return lib, ids
+
+
+class StitcherGraph:
+    def __init__(self, library: Path, threads: int = 3, **params: Any) -> None:
+        """A stitcher node (``params``: more of its parameters) spun by ``threads`` threads;
+        ``client(name)`` adds client nodes."""
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.parameter import Parameter
+
+        from traj_gen.ros.stitcher_node import StitcherNode
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=threads, context=self.context)
+        self.stitcher = StitcherNode(context=self.context, parameter_overrides=[
+            Parameter("library_folder", value=str(library)), Parameter("animate", value=False),
+            *(Parameter(k, value=v) for k, v in params.items())])
+        self.executor.add_node(self.stitcher)
+        self.nodes: list[Any] = [self.stitcher]
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def client(self, name: str) -> Any:
+        from rclpy.node import Node
+
+        node = Node(name, context=self.context)
+        self.executor.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def close(self) -> None:
+        import rclpy
+
+        self.stitcher.shutdown()
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.thread.join(timeout=5)

@@ -15,10 +15,8 @@ import time
 import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is installed by scripts/bootstrap.sh")
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
+from helpers import StitcherGraph, segments  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from test_ros_stitch_replay import segments  # noqa: E402
 from traj_gen_msgs.srv import StitchTrajectories  # noqa: E402
 
 from traj_gen.io.mcap_io import read_trajectory  # noqa: E402
@@ -55,33 +53,16 @@ class Gate:
 
 @pytest.fixture
 def graph(tmp_path):
-    context = rclpy.Context()
-    rclpy.init(context=context)
     # Two threads, as `stitcher_node` spins: waiting requests must not hold them.
-    executor = MultiThreadedExecutor(num_threads=2, context=context)
-    stitcher = StitcherNode(context=context, parameter_overrides=[
-        Parameter("library_folder", value=str(tmp_path / "lib")),
-        Parameter("animate", value=False), Parameter("max_queue", value=2)])
-    executor.add_node(stitcher)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    clients: list[Node] = []
+    g = StitcherGraph(tmp_path / "lib", threads=2, max_queue=2)
 
     def client(name: str):
-        node = Node(name, context=context)
-        executor.add_node(node)
-        clients.append(node)
-        service = node.create_client(StitchTrajectories, "/stitcher/stitch")
+        service = g.client(name).create_client(StitchTrajectories, "/stitcher/stitch")
         assert service.wait_for_service(timeout_sec=10.0)
         return service
 
-    yield stitcher, client
-    stitcher.shutdown()
-    executor.shutdown()
-    for node in (stitcher, *clients):
-        node.destroy_node()
-    rclpy.shutdown(context=context)
-    thread.join(timeout=5)
+    yield g.stitcher, client
+    g.close()
 
 
 def _request(segs: list[str]) -> StitchTrajectories.Request:

@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is installed by scripts/bootstrap.sh")
-from helpers import fake_hop  # noqa: E402
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
+from helpers import STAMP, StitcherGraph, fake_hop, segments, wait_for  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 from traj_gen_msgs.srv import StitchTrajectories  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
@@ -21,31 +18,13 @@ from traj_gen.io.library import Library  # noqa: E402
 from traj_gen.io.mcap_io import read_trajectory, write_trajectory  # noqa: E402
 from traj_gen.ros.publishing import LATCHED_QOS, STREAM_QOS  # noqa: E402
 from traj_gen.ros.replay import replay_file  # noqa: E402
-from traj_gen.ros.stitcher_node import StitcherNode  # noqa: E402
-
-STAMP = 1_700_000_000_000_000_000
 
 
 @pytest.fixture
 def graph(tmp_path):
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = MultiThreadedExecutor(num_threads=3, context=context)
-    stitcher = StitcherNode(context=context, parameter_overrides=[
-        Parameter("library_folder", value=str(tmp_path / "lib")),
-        Parameter("animate", value=False)])
-    client = Node("stitch_client", context=context)
-    for node in (stitcher, client):
-        executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    yield stitcher, client
-    stitcher.shutdown()
-    executor.shutdown()
-    stitcher.destroy_node()
-    client.destroy_node()
-    rclpy.shutdown(context=context)
-    thread.join(timeout=5)
+    g = StitcherGraph(tmp_path / "lib", threads=3)
+    yield g.stitcher, g.client("stitch_client")
+    g.close()
 
 
 def call(client_node, request, timeout=30.0):
@@ -56,25 +35,6 @@ def call(client_node, request, timeout=30.0):
     while not future.done() and time.monotonic() < deadline:
         time.sleep(0.01)
     return future.result()
-
-
-def wait_for(items, count=1, timeout=10.0):
-    deadline = time.monotonic() + timeout
-    while len(items) < count and time.monotonic() < deadline:
-        time.sleep(0.02)
-    return items
-
-
-def segments(tmp_path):
-    """accel + steady + decel stand-ins (monopod hops: the node must not care about tasks)."""
-    lib = Library(tmp_path / "lib")
-    ids = []
-    for k, task in enumerate(("acceleration", "steady-state", "deceleration")):
-        tid = f"{k:016x}"
-        write_trajectory(lib.path_for(task, tid), fake_hop(nodes=8, task=task), STAMP,
-                         trajectory_id=tid)
-        ids.append(tid)
-    return lib, ids
 
 
 def test_stitched_trajectory_is_published_and_recorded(graph, tmp_path):
