@@ -145,3 +145,34 @@ def test_friction_budget_of_hand_made_forces():
     assert b.min_duration == pytest.approx(0.03 / mu)  # 0.15 s at a full cone all along
     assert b.mu_for(b.min_duration) == pytest.approx(mu)
     assert b.mu_for(0.1) == pytest.approx(0.3)
+
+
+def test_a_stitched_turn_is_measured_over_its_turn_segment_only():
+    """In a long horizon the turn's heading metrics are the turn segment's: a slow start
+    that wanders in heading (the velocity's direction is noise near rest) before the turn
+    must not count as the turn's undershoot, nor shift its path heading by an unwrap."""
+    from helpers import segment
+
+    from traj_gen.analysis.plots import heading_figure
+    from traj_gen.analysis.turning import trajectory_turn, turn_window
+    from traj_gen.stitch import stitch
+
+    start = segment("acceleration", 20, 0.1)
+    ipsi = start.coordinates.index("psi")
+    start.q[:, ipsi] = D(25.0) * np.sin(np.linspace(0, np.pi, start.t.size))  # a left swing
+    start.q[-1, ipsi] = 0.0  # the join: the turn starts at heading 0
+    turn = segment("turn", 40, 2.0, turn=D(-45.0))
+    turn.q[:, ipsi] = piecewise(turn.t, [0, 0.2, 0.5, 0.65, 0.8], [0, 10, -50, -45, -45])
+    turn.request = {"task": "turn", "turn_angle": 45.0}
+    start.request = {"task": "acceleration"}
+    whole = stitch([start, turn], join_tolerance=10.0)
+
+    window = turn_window(whole)
+    assert window == pytest.approx((start.duration, start.duration + turn.duration))
+    alone, stitched = trajectory_turn(turn).as_dict(), trajectory_turn(whole).as_dict()
+    for key in ("final_deg", "overshoot_deg", "undershoot_deg", "turn_angle_deg"):
+        assert stitched[key] == pytest.approx(alone[key], abs=1e-9), key
+    assert stitched["undershoot_deg"] == pytest.approx(10.0, abs=0.05)  # not the 25 before
+    assert window[0] <= stitched["undershoot_time"] <= window[1]
+    drawn = heading_figure(whole).axes[0].get_lines()[0].get_xdata()
+    assert drawn.min() >= window[0] - 1e-9  # the figure spans the turn segment

@@ -163,7 +163,9 @@ def stitch(
         grf=cat_nodes("grf"),
         in_contact=cat_nodes("in_contact"),
         slipping=cat_nodes("slipping"),
-        request={"segments": [p.request for p in placed], "join_tolerance": join_tolerance},
+        request={"segments": [p.request for p in placed], "join_tolerance": join_tolerance,
+                 # each segment's [start, end] time (s) in the stitched trajectory
+                 "segment_times": [[float(p.t[0]), float(p.t[-1])] for p in placed]},
         stages=[stage for p in placed for stage in p.stages],
         problem_size={},
         verification={

@@ -104,13 +104,14 @@ def plot_effective_friction(traj: Any, robot: Any, path: str | Path, mu: float |
 def heading_figure(traj: Any) -> Figure:
     """System heading psi and path heading atan2(dy, dx) (deg) vs time, with the turn's
     final value, overshoot and initial undershoot marked: turning.trajectory_turn's, the
-    numbers of the summary and the report's table, so the figure cannot disagree with them."""
-    system, path_h = turning.trajectory_headings(traj)
+    numbers of the summary and the report's table, so the figure cannot disagree with them.
+    A stitched trajectory's figure spans its turn segment (turning.turn_headings)."""
+    t, system, path_h = turning.turn_headings(traj)
     metrics = turning.trajectory_turn(traj)
     fig = _figure(8.0, 3.5)
     ax = fig.add_subplot()
-    ax.plot(traj.t, np.rad2deg(system), label=r"system heading $\psi$")
-    ax.plot(traj.t, np.rad2deg(path_h), ls="--", label="path heading atan2(dy, dx)")
+    ax.plot(t, np.rad2deg(system), label=r"system heading $\psi$")
+    ax.plot(t, np.rad2deg(path_h), ls="--", label="path heading atan2(dy, dx)")
     ax.axhline(np.rad2deg(metrics.final), color="k", ls=":", lw=1,
                label=f"final heading {np.rad2deg(metrics.final):.1f} deg")
     if metrics.overshoot > 0:

@@ -102,6 +102,9 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
     if "turn" in chosen:
         out["turn_system"] = turning.trajectory_turn(traj, which="system").as_dict()
         out["turn_path"] = turning.trajectory_turn(traj, which="path").as_dict()
+        window = turning.turn_window(traj)
+        if window is not None:  # a stitched trajectory: the turn segment the metrics span
+            out["turn_window"] = list(window)
         if mu is not None:
             out["friction_budget"] = turning.friction_budget(
                 traj.node_times, traj.grf, mu, body_weight(robot)).as_dict()

@@ -155,22 +155,54 @@ def trajectory_headings(traj: Any, min_speed: float = DEFAULT_MIN_SPEED,
             path_heading(traj.dq[:, ix], traj.dq[:, iy], min_speed))
 
 
+def turn_window(traj: Any) -> tuple[float, float] | None:
+    """The [start, end] time (s) of the turn segment(s) of a stitched trajectory (its
+    request's ``segments`` and ``segment_times``, traj_gen.stitch); None for any other
+    trajectory, which is measured whole."""
+    request = traj.request or {}
+    times = request.get("segment_times")
+    spans = [span for seg, span in zip(request.get("segments") or [], times or [],
+                                       strict=False)
+             if (seg or {}).get("task") == "turn"]
+    return (float(spans[0][0]), float(spans[-1][1])) if spans else None
+
+
+def turn_headings(traj: Any, min_speed: float = DEFAULT_MIN_SPEED,
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, system heading, path heading) over the samples a turn is measured on: the turn
+    segment of a stitched trajectory (``turn_window``), else every sample. The headings are
+    unwrapped over those samples only, so a slow acceleration before the turn (where the
+    velocity's direction is noise) cannot shift the turn's path heading by whole turns."""
+    window = turn_window(traj)
+    keep = np.ones(traj.t.shape, dtype=bool) if window is None else \
+        (traj.t >= window[0] - 1e-12) & (traj.t <= window[1] + 1e-12)
+    ix, iy = traj.coordinates.index("x"), traj.coordinates.index("y")
+    return (traj.t[keep], system_heading(traj.coordinate("psi")[keep]),
+            path_heading(traj.dq[keep, ix], traj.dq[keep, iy], min_speed))
+
+
 def trajectory_turn(traj: Any, *, use_request: bool = True,
                     which: str = "system") -> TurnMetrics:
-    """turn_metrics of a Trajectory's system (or path) heading.
+    """turn_metrics of a Trajectory's system (or path) heading, over ``turn_headings``'s
+    samples (a stitched trajectory: its turn segment, so the undershoot is taken after the
+    turn starts).
 
-    With ``use_request`` and a ``turn_angle`` (deg) in the request, the final value is the
-    start heading minus the commanded turn, as constrained by (6.2) (a positive turn_angle is a
-    right turn, psi decreasing, as in the thesis and traj_gen_msgs/PlanRequest); otherwise the
-    last sample.
+    With ``use_request`` and a ``turn_angle`` (deg) in the request (a stitched trajectory:
+    its turn segment's), the final value is the start heading minus the commanded turn, as
+    constrained by (6.2) (a positive turn_angle is a right turn, psi decreasing, as in the
+    thesis and traj_gen_msgs/PlanRequest); otherwise the last sample.
     """
-    system, path = trajectory_headings(traj)
-    heading = system if which == "system" else path
     if which not in ("system", "path"):
         raise ValueError(f"which must be 'system' or 'path', got {which!r}")
+    t, system, path = turn_headings(traj)
+    heading = system if which == "system" else path
+    request = traj.request or {}
+    turn = request.get("turn_angle")
+    if turn_window(traj) is not None:
+        turn = next(seg.get("turn_angle") for seg in request["segments"]
+                    if (seg or {}).get("task") == "turn")
     final = None
-    turn = (traj.request or {}).get("turn_angle")
     if use_request and turn:
         first = heading[np.flatnonzero(np.isfinite(heading))[0]]
         final = float(first - np.deg2rad(float(turn)))
-    return turn_metrics(traj.t, heading, final=final)
+    return turn_metrics(t, heading, final=final)

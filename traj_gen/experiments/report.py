@@ -531,9 +531,14 @@ def stitched_section(folder: str | Path, out_md: Path) -> list[str]:
                   f"R^2 = {fit['r_squared']:.3f}, RMSE {fit['rmse']:.3f} m/s."]
     turn = summary.get("turn_system")
     if turn:
+        window = summary.get("turn_window")
+        start = (thesis_reference().get("long_horizon_2.0_turn45") or {}).get("turn_start_s")
+        span = "" if window is None else (
+            f", measured over the turn segment at {window[0]:.2f}-{window[1]:.2f} s"
+            + (f"; the thesis's turn starts at {start:.2f} s" if start is not None else ""))
         lines += ["", f"System heading {turn['initial_deg']:.1f} -> {turn['final_deg']:.1f} deg "
                   f"(overshoot {turn['overshoot_deg']:.1f}, undershoot "
-                  f"{turn['undershoot_deg']:.1f} deg)."]
+                  f"{turn['undershoot_deg']:.1f} deg{span})."]
     lines += ["", "Figures:", ""]
     for label, rel in rec["figures"].items():
         path = (folder / rel).relative_to(out_md.parent)
