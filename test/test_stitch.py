@@ -42,3 +42,21 @@ def test_different_robots_are_refused():
 def test_empty_list_is_refused():
     with pytest.raises(InvalidRequest, match="segments"):
         stitch([])
+
+
+def test_a_horizon_that_starts_with_an_acceleration_is_fitted_from_rest():
+    """Figure 5.8: the sliding-mass fit of a long horizon from rest pins v0 = 0 (the
+    acceleration starts at rest, (5.5)); any other trajectory fits its start speed."""
+    from traj_gen.analysis.speed import rest_start
+    from traj_gen.analysis.summary import summarize
+    from traj_gen.model import load_robot
+
+    accel, steady = segment("acceleration", 20, 0.8), segment("steady-state", 20, 0.8)
+    accel.request, steady.request = {"task": "acceleration"}, {"task": "steady-state"}
+    whole = stitch([accel, steady])
+    assert rest_start(whole) == 0.0 and rest_start(steady) is None
+    fit = summarize(whole, load_robot("monopod"), sections=("sliding_mass",))["sliding_mass"]
+    assert fit["v_start"] == 0.0  # pinned, though the segments run at 0.8 m/s throughout
+    free = summarize(stitch([steady, steady]), load_robot("monopod"),
+                     sections=("sliding_mass",))["sliding_mass"]
+    assert free["v_start"] == pytest.approx(0.8, abs=1e-6)

@@ -180,6 +180,14 @@ def fit_sliding_mass(t: np.ndarray, v: np.ndarray, *, v_start: float | None = No
 
 # ----- thin wrappers over a Trajectory -----
 
+def rest_start(traj: Any) -> float | None:
+    """0.0 for a stitched trajectory whose first segment is an acceleration (it starts at
+    rest, (5.5)), the start speed a sliding-mass fit then pins (Figure 5.8); None otherwise
+    (the fit finds it)."""
+    segments = (traj.request or {}).get("segments") or []
+    return 0.0 if segments and (segments[0] or {}).get("task") == "acceleration" else None
+
+
 def trajectory_speed(traj: Any) -> np.ndarray:
     """Horizontal base speed (m/s) per sample."""
     ix, iy = traj.coordinates.index("x"), traj.coordinates.index("y")

@@ -117,5 +117,6 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
         extras = (traj.request or {}).get("extras") or {}
         out["foot_load"]["imposed_share"] = float(extras.get("min_foot_impulse_share", 0.0))
     if "sliding_mass" in chosen:
-        out["sliding_mass"] = speed.fit_sliding_mass(traj.t, v).as_dict()
+        out["sliding_mass"] = speed.fit_sliding_mass(traj.t, v,
+                                                     v_start=speed.rest_start(traj)).as_dict()
     return out

@@ -96,6 +96,8 @@ def stitch_runs(folders: Sequence[str | Path], out: str | Path, *, animation: bo
     returns the stitched.json record."""
     from traj_gen.analysis import summarize
     from traj_gen.analysis.plots import plot_heading, plot_speed
+    from traj_gen.analysis.speed import rest_start
+    from traj_gen.analysis.turning import turn_window
     from traj_gen.model import load_robot
     from traj_gen.stitch import DEFAULT_JOIN_TOLERANCE, stitch
 
@@ -108,8 +110,10 @@ def stitch_runs(folders: Sequence[str | Path], out: str | Path, *, animation: bo
     (out / "figures").mkdir(parents=True, exist_ok=True)
     traj.save(out / "stitched.npz")
     robot = load_robot(traj.robot)
-    summary = summarize(traj, robot, sections=("turn", "sliding_mass"))
-    figures = {"speed": plot_speed(traj, out / "figures" / "speed.png"),
+    turns = ("turn",) if turn_window(traj) is not None else ()
+    summary = summarize(traj, robot, sections=(*turns, "sliding_mass"))
+    figures = {"speed": plot_speed(traj, out / "figures" / "speed.png",
+                                   v_start=rest_start(traj)),
                "heading": plot_heading(traj, out / "figures" / "heading.png")}
     if animation:
         from traj_gen.analysis.animation import animate
