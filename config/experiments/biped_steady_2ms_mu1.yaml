@@ -8,7 +8,7 @@ target_speed: 2.0          # m/s
 N: 100                   # thesis: N = 100 (150 at 4 m/s)
 T: 1.0                     # s, expected time
 friction: cone             # the thesis's novel cone (Chapter 4)
-mu: 1.0                    # Chapter 4's sticky surface: our reading of Ch. 5-6 (docs/results/chapter5-6.md)
+mu: 1.0                    # Chapter 4's sticky surface: our reading of Ch. 5-6 (docs/tasks.md)
 seeds: [0, 1, 2, 3, 4]     # thesis: 5 trajectories per experiment
 final_eps: 1.0e-4          # thesis: eps <= 1e-4 for every Chapter 5-6 trajectory
 backend: auto

@@ -1,6 +1,6 @@
 # Thesis 5.1.1 at 2 m/s as biped_steady_2ms, plus our minimum load per foot (not in the thesis):
-# each foot carries at least 30 % of m g T inside its Figure 5.2 window. The thesis's
-# conditions also admit a hop on one foot, and that is what its optimum is here
+# each foot carries at least 30 % of m g T inside its Figure 5.2 window. The thesis's conditions
+# also admit a hop on one foot, and that is what its optimum is here
 # (docs/results/chapter5-6.md); this preset is the two-footed run beside it.
 name: biped_steady_2ms_two_footed_mu1
 thesis: {section: "5.1.1 / 5.2.1", reference: steady_2.0}
