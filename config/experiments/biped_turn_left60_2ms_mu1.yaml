@@ -1,9 +1,9 @@
-# Section 6.3.3's left turn of 60 deg at 2.0 m/s on Chapter 4's sticky surface (mu 1.0), the surface
-# where the thesis's turn durations are possible (docs/results/chapter5-6.md: at mu 0.2 no apex-
-# to-apex turn can be shorter than |J_xy| / (mu m g)). It starts from the apex of the two-footed
-# 2.0 m/s gait at mu 1.0 (biped_steady_2ms_two_footed_mu1): the seeds of the thesis's own
-# formulation hop on one foot there (docs/results/chapter5-6.md). Positive turn_angle = right
-# turn (tasks/turn.py).
+# Section 6.3.3's left turn of 60 deg at 2.0 m/s on Chapter 4's sticky surface (mu 1.0), the
+# surface where the thesis's turn durations are possible (docs/results/chapter5-6.md: at mu 0.2
+# no apex-to-apex turn can be shorter than |J_xy| / (mu m g)). It starts from the apex of the
+# two-footed 2.0 m/s gait at mu 1.0 (biped_steady_2ms_two_footed_mu1): the seeds of the thesis's
+# own formulation hop on one foot there (docs/results/chapter5-6.md). Positive turn_angle =
+# right turn (tasks/turn.py).
 name: biped_turn_left60_2ms_mu1
 thesis: {section: "6.3.3", reference: turn_left_2.0}
 task: turn
