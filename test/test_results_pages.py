@@ -74,9 +74,14 @@ def test_committed_runs_resume_as_the_same_problems():
             request = replace(exp.request, seeds=[rec["seed"]])
             if request.task != "steady-state":
                 params = Trajectory.load(path).request["task_params"]
-                steady = runs / f"biped_steady_{SPEED_NAMES[request.target_speed]}"
-                found = seed_with_apex(steady, params["apex_q"], params["apex_dq"])
-                assert found, f"{path}: its apex is no committed seed of {steady.name}"
+                # Any committed steady state at the speed: the gait of the mu 0.2 presets, or
+                # the two-footed gait the mu 1.0 presets name as their prerequisite.
+                speed = SPEED_NAMES[request.target_speed]
+                found = next(filter(None, (
+                    seed_with_apex(steady, params["apex_q"], params["apex_dq"])
+                    for steady in sorted(runs.glob(f"biped_steady_{speed}*"))
+                    if (steady / "results.json").is_file())), None)
+                assert found, f"{path}: its apex is no committed seed of a {speed} steady state"
                 apex = apex_state(found[2])
                 request = replace(request, extras={**request.extras, "apex": apex.as_extras()})
             assert same_problem(path, request), path
@@ -133,6 +138,8 @@ def test_turn_durations_respect_the_friction_limit():
     text = (RESULTS / "chapter5-6.md").read_text()
     table = text.split("## Turn durations against friction\n", 1)[1].split("\n## ", 1)[0]
     for folder in sorted((RESULTS / "chapter5-6_runs").glob("biped_turn_*")):
+        if not (folder / "results.json").is_file():  # a first seed still solving (checkpoint)
+            continue
         index = json.loads((folder / "results.json").read_text())
         solved = [Trajectory.load(folder / r["file"]) for r in index["seeds"] if r["success"]]
         if not solved:
