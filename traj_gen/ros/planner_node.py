@@ -8,16 +8,18 @@ Interfaces (docs/ros.md has the full table):
           bootstrap.sh or the colcon build makes it where it is missing), /robot_description,
           /traj_gen/trajectory_data
 
-The node is thin: it parses the request, calls traj_gen.planning.planner.plan, converts and
-records. Requests are solved one at a time, first come first served (traj_gen.ros.solve_queue):
-a request with a bad field is answered at once; every other one waits its turn in a FIFO queue
-of at most ``max_queue`` waiting requests (a further one is refused, "queue full: ..."). The
-solves run in the queue's worker thread. The service and action callbacks are coroutines that
-wait for their job without holding an executor thread (``solve_queue.NextWakeup``), so
-waiting clients, cancel requests and new goals are all served while a solve runs. A waiting
-goal gets feedback with its place in the line and can be canceled (it leaves the line); a
-service request that waits longer than its time limit is answered with how long it waited,
-and a request that gets its turn solves with what is left of its time limit.
+The node keeps only ROS: it parses the request, hands it to ``traj_gen.planning.serve`` (the
+library, the prerequisites, the stage checkpoint, the solve and the recording), publishes the
+recorded messages and answers. Requests are solved one at a time, first come first served
+(traj_gen.ros.solve_queue): a request with a bad field is answered at once; every other one
+waits its turn in a FIFO queue of at most ``max_queue`` waiting requests (a further one is
+refused, "queue full: ..."). The solves run in the queue's worker thread. The service and
+action callbacks are coroutines that wait for their job without holding an executor thread
+(``solve_queue.NextWakeup``), so waiting clients, cancel requests and new goals are all served
+while a solve runs. A waiting goal gets feedback with its place in the line and can be canceled
+(it leaves the line); a service request that waits longer than its time limit is answered with
+how long it waited, and a request that gets its turn solves with what is left of its time
+limit.
 
 Acceleration, deceleration and turn need the apex of a steady-state gait. Unless the request
 names one (extras ``apex`` / ``apex_from``), ``serve`` resolves it inside the same request
