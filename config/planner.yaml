@@ -23,6 +23,10 @@ planner:
     animate: true
     # Requests that may wait behind the running solve (FIFO); one more is refused ("queue full").
     max_queue: 4
+    # Where a solve starts: auto = from the nearest solved neighbour in the library when one
+    # is within reach (config/neighbours.yaml, docs/neighbours.md), else the request's random
+    # seeds; random = always the seeds; neighbour = only from a neighbour.
+    seeding: "auto"
 
 stitcher:
   ros__parameters:

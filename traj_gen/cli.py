@@ -63,6 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--no-lookup", action="store_true",
                       help="solve the request (and its prerequisite) even when the library "
                       "holds them; what is solved is still recorded there")
+    plan.add_argument("--seeding", choices=("auto", "random", "neighbour"), default="auto",
+                      help="auto: start from the nearest solved neighbour in the library "
+                      "when one is within reach (config/neighbours.yaml), else from the "
+                      "random seeds; random: always the seeds; neighbour: only a neighbour "
+                      "(default: %(default)s)")
     plan.add_argument("--checkpoint", metavar="FILE",
                       help="save the ladder here after every solved stage, and go on from "
                       "its last solved stage when FILE holds this problem (a stopped or "
@@ -135,7 +140,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     try:
         served = serve(request, Library(args.library), progress=progress,
                        heartbeat=heartbeat_printer("running", say),
-                       checkpoint=args.checkpoint, use_library=not args.no_lookup, log=log)
+                       checkpoint=args.checkpoint, use_library=not args.no_lookup, log=log,
+                       seeding=args.seeding)
     except SolveFailed as exc:
         print(f"FAILED: {exc}", file=sys.stderr)
         return EXIT_FAILED
@@ -143,7 +149,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     used = traj.request.get("checkpoint") or {}
     if args.checkpoint and used.get("ignored") not in (None, "none saved"):
         print(f"{args.checkpoint} not used: {used['ignored']}")
+    started = traj.request.get("start") or {}
     how = "served from the library" if served.from_library \
+        else "the neighbour start succeeded" if started.get("used") \
         else f"seed {traj.request.get('seed_used')} succeeded"
     print(f"{how}: duration {traj.duration:.4f} s, total {time.monotonic() - t0:.1f} s"
           + (f"; {note}" if note else "") + f"; recorded at {served.path}")

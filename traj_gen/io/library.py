@@ -87,9 +87,10 @@ class Library:
     def record(self, traj: Any, traj_id: str, path: Path | None = None, *,
                stamp_ns: int | None = None, namespace: str = "/planner",
                wall_time: float | None = None, records: list | None = None,
-               problem_key: str = "") -> Path:
+               problem_key: str = "", problem: dict[str, Any] | None = None) -> Path:
         """Write ``traj`` to its MCAP file (``path``, default ``path_for``) and index it.
-        ``problem_key`` (planning.keys.request_key) lets :meth:`find_problem` find it again."""
+        ``problem_key`` (planning.keys.request_key) lets :meth:`find_problem` find it again;
+        ``problem`` (planning.neighbours.describe) lets a neighbouring request start from it."""
         import time
 
         from traj_gen.io.mcap_io import write_trajectory
@@ -101,6 +102,8 @@ class Library:
                                 "duration": traj.duration, "nodes": traj.n_nodes}
         if problem_key:
             info["request_key"] = problem_key
+        if problem:
+            info["problem"] = problem
         if traj.stages:
             info["objective"] = float(traj.stages[-1].objective)
         self.add(traj_id, path, info)

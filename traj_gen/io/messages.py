@@ -192,12 +192,18 @@ def _uint(value: Any) -> int:
         return 0
 
 
+NO_SEED = -1  # SolveStats.seed of a solution started from a solved neighbour
+
+
 def solve_stats_dict(traj: Trajectory, wall_time: float | None = None) -> dict[str, Any]:
     """traj_gen_msgs/msg/SolveStats of a solved Trajectory."""
     req, ver, size = traj.request or {}, traj.verification or {}, traj.problem_size or {}
     seeds = req.get("seeds") if isinstance(req.get("seeds"), list) else []
     seed = req.get("seed_used", seeds[0] if seeds else 0)
-    seeds_tried = seeds.index(seed) + 1 if seed in seeds else 1
+    if seed is None:  # started from a solved neighbour (planning/neighbours.py): no seed
+        seed, seeds_tried = NO_SEED, 0
+    else:
+        seeds_tried = seeds.index(seed) + 1 if seed in seeds else 1
     stages = traj.stages
     elapsed, stage_msgs = 0.0, []
     for s in stages:

@@ -11,7 +11,7 @@ The interpolation, for a coarse solution with steps hs_c (in units of its own hM
     fine node n lies in coarse node c(n) = floor(n Nc / N), and hs[n] = hs_c[c(n)], so every
     coarse step is split into N / Nc equal fine steps and the horizon is kept;
     q, dq, ddq at the fine collocation times: the polynomials the coarse collocation implies
-    on each coarse node (_CoarsePolynomials);
+    on each coarse node (trajectory_start.CollocationPolynomials);
     foot heights rho: recomputed from the interpolated q (as seeding does);
     every other node-indexed variable (torques, GRFs, friction slacks): the value of c(n).
     the slip variables: re-seeded from the fine foot velocities, the force directions kept
@@ -34,6 +34,7 @@ import pyomo.environ as pe
 
 from traj_gen.optimize.collocation import RADAU_C
 from traj_gen.optimize.seeding import set_within_bounds, write_foot_heights, write_states
+from traj_gen.optimize.trajectory_start import CollocationPolynomials
 
 if TYPE_CHECKING:
     from traj_gen.optimize.problem import Problem
@@ -99,7 +100,7 @@ def interpolate_solution(fine: Problem, coarse: Problem) -> None:
     h = fine.h_nominal * hs
     t0 = np.concatenate([[0.0], np.cumsum(h)[:-1]])
     tc = t0[:, None] + h[:, None] * RADAU_C[None, :]
-    states = _CoarsePolynomials(coarse)
+    states = CollocationPolynomials.of_problem(coarse)
     q, dq, ddq = states.at(tc)
     q0, dq0, _ = states.at(t0)
     write_states(fine, hs, t0, tc, q, dq, ddq, q0, dq0)
@@ -114,48 +115,6 @@ def interpolate_solution(fine: Problem, coarse: Problem) -> None:
             continue
         _copy_by_owner(fine_var, coarse_var, mf.N, owner)
     fine.friction.reseed_slip(fine, v_sum)
-
-
-class _CoarsePolynomials:
-    """The coarse solution's states as the polynomials its collocation implies: on coarse
-    node c, with tau = (t - t0_c) / h_c and L_k the quadratic Lagrange basis on the Radau
-    points, ddq(tau) = sum_k ddq_ck L_k(tau), dq its integral from dq0_c and q the integral
-    of dq from q0_c. They pass through the coarse samples (to the quadrature's error), and
-    their values at the fine points satisfy the fine mesh's (3.27)-(3.28) to the same."""
-
-    def __init__(self, coarse: Problem) -> None:
-        m = coarse.m
-        N, nq = coarse.N, coarse.nq
-        self.t0 = coarse.values(m.tt0).reshape(N)
-        self.h = coarse.h_nominal * coarse.values(m.hs).reshape(N)
-        self.q0 = coarse.values(m.q0).reshape(N, nq)
-        self.dq0 = coarse.values(m.dq0).reshape(N, nq)
-        self.ddq = coarse.values(m.ddq).reshape(N, 3, nq)
-        basis = []
-        for k in range(3):
-            others = [RADAU_C[i] for i in range(3) if i != k]
-            lk = np.polynomial.Polynomial.fromroots(others)
-            basis.append(lk / lk(RADAU_C[k]))
-        self.L = basis
-        self.I1 = [b.integ() for b in basis]  # integ(): from 0
-        self.I2 = [b.integ(2) for b in basis]
-
-    def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """q, dq, ddq at ``times`` (any shape), each of shape times.shape + (nq,)."""
-        flat = np.asarray(times, dtype=float).reshape(-1)
-        c = np.clip(np.searchsorted(self.t0, flat, side="right") - 1, 0, len(self.t0) - 1)
-        h = self.h[c]
-        tau = np.clip((flat - self.t0[c]) / h, 0.0, 1.0)
-        L = np.stack([b(tau) for b in self.L], -1)  # (S, 3)
-        I1 = np.stack([b(tau) for b in self.I1], -1)
-        I2 = np.stack([b(tau) for b in self.I2], -1)
-        ddq_k = self.ddq[c]  # (S, 3, nq)
-        ddq = np.einsum("sk,ski->si", L, ddq_k)
-        dq = self.dq0[c] + h[:, None] * np.einsum("sk,ski->si", I1, ddq_k)
-        q = (self.q0[c] + (h * tau)[:, None] * self.dq0[c]
-             + (h ** 2)[:, None] * np.einsum("sk,ski->si", I2, ddq_k))
-        shape = (*np.shape(times), q.shape[-1])
-        return q.reshape(shape), dq.reshape(shape), ddq.reshape(shape)
 
 
 def _copy_by_owner(fine_var: Any, coarse_var: Any, node_set: Any, owner: np.ndarray) -> None:

@@ -46,6 +46,11 @@ class FrictionModel(Protocol):
 
     def seed(self, problem: Problem, v_sum: np.ndarray) -> None: ...
 
+    def write_forces(self, problem: Problem) -> None:
+        """Set the friction force variables from the GRFs (``m.grf``) and this problem's
+        mu (a start from a solved trajectory, trajectory_start.py)."""
+        ...
+
     def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
         """Set the slip variables from the foot velocities, keeping the force variables
         (an interpolated start, coarse_start.py)."""
@@ -115,6 +120,20 @@ class ConeFriction:
                 lz = m.grf[n, f, 2].value
                 set_within_bounds(m.fr_lt[n, f], 0.5 * problem.spec.mu * lz)
                 set_within_bounds(m.fr_fs[n, f], 0.5 * problem.spec.mu * lz)
+
+    def write_forces(self, problem: Problem) -> None:
+        # lt and th are the polar form of the tangential GRF; the slack is recomputed with
+        # this problem's mu (a start from another surface's solution).
+        m = problem.m
+        mu = problem.spec.mu
+        for n in m.N:
+            for f in m.F:
+                lx, ly, lz = (m.grf[n, f, a].value or 0.0 for a in range(3))
+                lt = math.hypot(lx, ly)
+                set_within_bounds(m.fr_lt[n, f], lt)
+                if lt > FORCE_ACTIVE:
+                    set_within_bounds(m.fr_th[n, f], math.atan2(ly, lx))
+                set_within_bounds(m.fr_fs[n, f], mu * lz - lt)
 
     def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
         # Where friction acts, its direction (th) stays and the slip speed is the velocity's
@@ -221,6 +240,17 @@ class PyramidFriction:
                 for d in m.D4:
                     set_within_bounds(m.fr_ds[n, f, d],
                                       min(gamma + float(PYRAMID_D[d] @ vel), SLACK_BOUND))
+
+    def write_forces(self, problem: Problem) -> None:
+        m = problem.m
+        mu = problem.spec.mu
+        for n in m.N:
+            for f in m.F:
+                lx, ly, lz = (m.grf[n, f, a].value or 0.0 for a in range(3))
+                beta = (max(lx, 0.0), max(-lx, 0.0), max(ly, 0.0), max(-ly, 0.0))
+                for d in m.D4:
+                    set_within_bounds(m.fr_beta[n, f, d], beta[d])
+                set_within_bounds(m.fr_fs[n, f], mu * lz - sum(beta))
 
     def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
         self.seed(problem, v_sum)  # its seed sets only gamma and the direction slacks

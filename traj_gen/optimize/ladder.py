@@ -94,6 +94,8 @@ class Stage:
     # A J_initialize stage that takes over another mesh's solution (continue_after): its
     # start is nearly feasible, so it may want other options ("takeover" in stage_options).
     takeover: bool = False
+    # The first stage from a solved neighbour's point (enter_at): "neighbour" stage_options.
+    neighbour: bool = False
 
 
 @dataclass
@@ -186,12 +188,14 @@ class LadderConfig:
         extra.update(self.stage_options.get(stage.objective) or {})
         if stage.takeover:
             extra.update(self.stage_options.get("takeover") or {})
+        if stage.neighbour:
+            extra.update(self.stage_options.get("neighbour") or {})
         if final:
             extra.update(self.stage_options.get("final") or {})
         return extra
 
 
-STAGE_KINDS = ("initialize", "time", "torque", "final", "takeover")
+STAGE_KINDS = ("initialize", "time", "torque", "final", "takeover", "neighbour")
 
 
 def schedule(cfg: LadderConfig) -> list[Stage]:
@@ -538,6 +542,19 @@ def continue_after(cfg: LadderConfig, eps: float) -> list[Stage]:
         raise ValueError(f"continue_after: no stage of the ladder below eps {eps:g}")
     return [Stage(below[0].index - 1, eps, "initialize", pass_multipliers=False, takeover=True),
             *below]
+
+
+def enter_at(cfg: LadderConfig, eps: float) -> list[Stage]:
+    """The stages of a ladder entered at ``eps`` from a solved neighbour's point (a neighbour
+    start, trajectory_start.py): the schedule's stages from ``eps`` down, J_torque only (a
+    neighbour is already a minimum-torque solution, and its duration is the time cap's
+    T_max). The first has the "neighbour" stage_options."""
+    stages = [replace(st, objective="torque") for st in schedule(cfg)
+              if st.eps <= eps * (1 + 1e-9) and st.index > 0]
+    if not stages:
+        raise ValueError(f"enter_at: no stage of the ladder at or below eps {eps:g}")
+    stages[0] = replace(stages[0], neighbour=True)
+    return stages
 
 
 def with_final_eps(cfg: LadderConfig, final_eps: float) -> LadderConfig:

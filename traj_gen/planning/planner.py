@@ -33,12 +33,14 @@ from traj_gen.optimize.ladder import (
     LadderConfig,
     LadderState,
     continue_after,
+    enter_at,
     run_ladder,
     with_final_eps,
 )
 from traj_gen.optimize.problem import Problem, ProblemSpec
 from traj_gen.optimize.seeding import GaitSeed, seed_problem
 from traj_gen.optimize.settings import solver_settings
+from traj_gen.optimize.trajectory_start import write_trajectory
 from traj_gen.optimize.verify import VerifyTolerances, failure_summary, verify_trajectory
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import get_task, validate_request
@@ -51,6 +53,19 @@ class SeedAttempt:
     stages: list[StageStats]
     message: str
     verification: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class NeighbourStart:
+    """A start from a solved neighbouring problem (planning/neighbours.py chooses it): its
+    trajectory is written into the problem (optimize/trajectory_start.py) and the ladder is
+    entered at ``enter_eps`` (ladder.enter_at)."""
+
+    trajectory: Trajectory
+    source: str  # the neighbour's trajectory id or file
+    distance: float = 0.0
+    enter_eps: float = 1e-4
+    steps: tuple[str, ...] = ()  # the ids of the steps solved on the way to it, if any
 
 
 @dataclass
@@ -135,7 +150,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
          backend: Backend | None = None,
          heartbeat: Callable[[Heartbeat], None] | None = None,
          gait: Trajectory | None = None,
-         checkpoint: str | Path | None = None) -> Trajectory:
+         checkpoint: str | Path | None = None,
+         start: NeighbourStart | None = None, seeds_after_start: bool = True) -> Trajectory:
     """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled.
 
     ``progress`` gets every finished stage, ``heartbeat`` every iteration of the running one
@@ -144,6 +160,10 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     ``checkpoint``: a file the seed's ladder is saved to after every solved stage, and goes
     on from when it holds this problem and seed (optimize/checkpoint.py; what happened is
     in ``traj.request["checkpoint"]``). The caller removes it once the result is kept.
+
+    ``start``: a solved neighbour to start from, tried before the seeds; when it fails (its
+    ladder or the verifier), the seeds are tried as without it, and the trajectory says so
+    (``traj.request["start"]``); with ``seeds_after_start`` False, SolveFailed instead.
 
     ``robot`` skips loading the model again; ``backend`` replaces the one
     ``request.backend`` names (e.g. an instrumented wrapper). Where the time went before
@@ -178,6 +198,18 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     gait = gait_seed_for(task, params, settings, gait)
     n_variables = len(variable_values(problem.m))
     attempts: list[SeedAttempt] = []
+    start_record = None
+    if start is not None:
+        traj, start_record = _from_neighbour(start, request, problem, task, params, backend,
+                                             cfg, settings, size, timings, progress=progress,
+                                             should_stop=should_stop, deadline=deadline,
+                                             heartbeat=heartbeat)
+        lap("neighbour_s")
+        if traj is not None:
+            return traj
+        if not seeds_after_start:
+            raise SolveFailed(f"the neighbour start failed: {start_record['message']}",
+                              timings=timings, problem_size=size)
     for seed in request.seeds[: request.max_seed_attempts]:
         if stop():
             raise Cancelled("stopped before seeding")
@@ -234,6 +266,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                                      problem.coordinate_bounds.items()},
                "fallbacks": result.fallbacks,
                "elapsed_s": before + time.monotonic() - t_start, "timings": timings}
+        if start_record is not None:
+            req["start"] = start_record
         if saver is not None:
             req["checkpoint"] = {
                 "file": saver.path.name, "ignored": why_not or None,
@@ -241,13 +275,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                 "save_errors": saver.errors}
         traj = extract_trajectory(problem, task.name, req, result.stages, size)
         traj.extras.update(stage_history(history))
-        report = verify_trajectory(traj, problem.robot, friction=request.friction,
-                                   mu=request.mu, eps=cfg.final_eps,
-                                   horizon=problem.spec.horizon, tolerances=settings.verify,
-                                   impulse_floors=problem.impulse_floors,
-                                   coordinate_bounds=problem.coordinate_bounds)
-        add_task_checks(report, task.check(traj, params, problem.bw, cfg.final_eps))
-        traj.verification = report
+        report = verify(traj, problem, task, params, request, cfg, settings)
         lap("extract_verify_s")
         if report["passed"]:
             return traj
@@ -255,8 +283,63 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                                     f"seed {seed}: verification failed: {failure_summary(report)}",
                                     report))
     tried = ", ".join(a.message for a in attempts) or "no seed tried"
+    if start_record is not None:
+        tried = f"the neighbour start: {start_record['message']}; then {tried}"
     raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts,
                       timings=timings, problem_size=size)
+
+
+def verify(traj: Trajectory, problem: Problem, task: Any, params: Any, request: PlanRequest,
+           cfg: LadderConfig, settings: PlannerSettings) -> dict[str, Any]:
+    """The independent verifier's report on ``traj``, the task's own checks included; it is
+    also ``traj.verification``."""
+    report = verify_trajectory(traj, problem.robot, friction=request.friction,
+                               mu=request.mu, eps=cfg.final_eps,
+                               horizon=problem.spec.horizon, tolerances=settings.verify,
+                               impulse_floors=problem.impulse_floors,
+                               coordinate_bounds=problem.coordinate_bounds)
+    add_task_checks(report, task.check(traj, params, problem.bw, cfg.final_eps))
+    traj.verification = report
+    return report
+
+
+def _from_neighbour(start: NeighbourStart, request: PlanRequest, problem: Problem, task: Any,
+                    params: Any, backend: Backend, cfg: LadderConfig,
+                    settings: PlannerSettings, size: dict[str, int], timings: dict[str, float],
+                    *, progress: Callable[[StageStats], None] | None,
+                    should_stop: Callable[[], bool] | None, deadline: float | None,
+                    heartbeat: Callable[[Heartbeat], None] | None
+                    ) -> tuple[Trajectory | None, dict[str, Any]]:
+    """Solve ``problem`` from ``start``: (the verified trajectory or None, what happened)."""
+    t0 = time.monotonic()
+    written = write_trajectory(problem, start.trajectory)
+    stages = enter_at(cfg, max(start.enter_eps, cfg.final_eps))  # a request of a looser eps
+    result = run_ladder(problem, backend, cfg, progress=progress, should_stop=should_stop,
+                        deadline=deadline, seed=None, heartbeat=heartbeat, stages=stages)
+    record: dict[str, Any] = {
+        "strategy": "neighbour", "neighbour": start.source, "distance": start.distance,
+        "steps": list(start.steps), "entered_stage": stages[0].index,
+        "enter_eps": start.enter_eps, **written,
+        "iterations": sum(st.iterations for st in result.stages),
+        "used": False, "message": ""}
+    if not result.success:
+        record.update(message=result.message.replace("seed None: ", ""),
+                      wall_time_s=time.monotonic() - t0)
+        return None, record
+    req = {**request.to_dict(), "seed_used": None, "horizon": problem.spec.horizon,
+           "hip_limit": problem.robot.hip_limit, "seeding": {"strategy": "neighbour"},
+           "task_params": params.__dict__,
+           "coordinate_bounds": {c: list(b) for c, b in problem.coordinate_bounds.items()},
+           "fallbacks": result.fallbacks, "timings": timings, "start": record}
+    traj = extract_trajectory(problem, task.name, req, result.stages, size)
+    report = verify(traj, problem, task, params, request, cfg, settings)
+    record["wall_time_s"] = time.monotonic() - t0
+    req["elapsed_s"] = record["wall_time_s"]
+    if not report["passed"]:
+        record["message"] = f"verification failed: {failure_summary(report)}"
+        return None, record
+    record["used"] = True
+    return traj, record
 
 
 class _StageSaver:

@@ -29,6 +29,7 @@ from typing import Any
 from traj_gen.errors import InvalidRequest
 from traj_gen.io.library import Library, trajectory_id
 from traj_gen.planning.keys import request_key
+from traj_gen.planning.neighbours import describe
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import get_task, validate_request
 from traj_gen.tasks.apex import BIPED_COORDINATES, apex_state, load_trajectory
@@ -126,7 +127,7 @@ def record(library: Library, traj: Trajectory, request: PlanRequest, *,
     problem (``request_key``), so a lookup of either finds it."""
     return library.record(traj, trajectory_id(request.to_dict()), stamp_ns=stamp_ns,
                           namespace=namespace, wall_time=wall_time, records=records,
-                          problem_key=request_key(request))
+                          problem_key=request_key(request), problem=describe(request))
 
 
 def resolve_prerequisite(request: PlanRequest, solve: Solve, library: Library | None = None, *,

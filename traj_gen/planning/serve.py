@@ -7,11 +7,15 @@ experiment (local or on the Dask grid). In order:
 2. resolve its prerequisites (the steady-state gait of a turn): from the library, else
    solved here with the same progress, stop and time limit, and recorded into the library;
 3. look the request itself up in the library by its trajectory id (``use_library``);
-4. solve it with ``plan``, going on from its stage checkpoint when one holds this problem
-   (the library's, or the caller's ``checkpoint``);
-5. record it into the library, and drop the checkpoint.
+4. choose its start (``seeding``): the nearest solved neighbour in the library
+   (planning/neighbours.py; a far one is approached in steps, each solved and recorded),
+   else the request's random seeds;
+5. solve it with ``plan``, going on from its stage checkpoint when one holds this problem
+   (the library's, or the caller's ``checkpoint``); a neighbour start that fails falls back
+   to the seeds, and the trajectory says so;
+6. record it into the library, and drop the checkpoint.
 
-Without a library (an experiment's seeds: their folder is the store), steps 3 and 5 are
+Without a library (an experiment's seeds: their folder is the store), steps 3, 4 and 6 are
 skipped and a prerequisite must already be attached. The caller keeps only its own concerns:
 the node its goals, queue, feedback and publishing; the experiments their folders.
 """
@@ -24,12 +28,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from traj_gen.errors import Cancelled, SolveFailed
+from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
 from traj_gen.io.library import Library, trajectory_id
 from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info
 from traj_gen.io.messages import trajectory_records
-from traj_gen.planning import prerequisites
-from traj_gen.planning.planner import PlannerSettings, plan
+from traj_gen.planning import neighbours, prerequisites
+from traj_gen.planning.neighbours import SEEDINGS, NeighbourRule
+from traj_gen.planning.planner import NeighbourStart, PlannerSettings, plan
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import StageStats, Trajectory
 
@@ -54,7 +59,8 @@ def serve(request: PlanRequest, library: Library | None = None, *,
           solver_overrides: dict[str, Any] | None = None, use_library: bool = True,
           checkpoint: str | Path | None = None, gait: Trajectory | None = None,
           started: float | None = None, namespace: str = "/planner",
-          log: Callable[[str], None] = print) -> Served:
+          log: Callable[[str], None] = print, seeding: str = "auto",
+          neighbour_rule: NeighbourRule | None = None) -> Served:
     """Answer ``request`` (module docstring). Raises InvalidRequest, Cancelled or SolveFailed,
     whose message says which solve (the request's, or its prerequisite's) it was.
 
@@ -65,7 +71,13 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     ``checkpoint``: the stage checkpoint file; default the library's for this request.
     ``gait``: the steady-state gait of the apex, held in memory (plan's ``gait``).
     ``use_library=False`` always solves, and still records.
+    ``seeding``: "auto" starts from a solved neighbour where one is within reach, else from
+    the random seeds; "random" always from the seeds; "neighbour" only from a neighbour
+    (SolveFailed when none is within reach). ``neighbour_rule``: default
+    config/neighbours.yaml.
     """
+    if seeding not in SEEDINGS:
+        raise InvalidRequest("seeding", f"allowed {list(SEEDINGS)}, got {seeding!r}")
     now = time.monotonic()
     started = now if started is None else min(started, now)
     pres = prerequisites.pending(request)
@@ -80,12 +92,15 @@ def serve(request: PlanRequest, library: Library | None = None, *,
         if progress is not None:
             progress(stage, solving["label"])
 
-    def solve(req: PlanRequest, checkpoint: str | Path | None = None) -> Trajectory:
+    def solve(req: PlanRequest, checkpoint: str | Path | None = None,
+              start: NeighbourStart | None = None, seeds_after_start: bool = True
+              ) -> Trajectory:
         settings = None if not solver_overrides else \
             PlannerSettings.load(solver_overrides, robot=req.robot, task=req.task)
         return plan(_time_left(req, deadline), progress=on_stage, should_stop=stopping,
                     settings=settings, heartbeat=heartbeat, checkpoint=checkpoint,
-                    gait=gait if req is request else None)
+                    gait=gait if req is request else None, start=start,
+                    seeds_after_start=seeds_after_start)
 
     def solve_prerequisite(pre: PlanRequest) -> Trajectory:
         solving["label"] = prerequisites.solve_label(pre)
@@ -133,8 +148,15 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     if checkpoint is None and library is not None and use_library:
         checkpoint = library.checkpoint_path(request.task, tid)
     after = f" ({note})" if pres else ""  # the prerequisite stays recorded for next time
+    start = None
+    if seeding != "random" and library is not None:
+        rule = neighbour_rule or NeighbourRule.load()
+        start, said = _approach(request, library, rule, solve, solving, namespace, log)
+        note = "; ".join(filter(None, [note, said]))
+    if seeding == "neighbour" and start is None:
+        raise SolveFailed(f"seeding 'neighbour': {note or 'no library to look in'}")
     try:
-        traj = solve(request, checkpoint)
+        traj = solve(request, checkpoint, start, seeding != "neighbour")
     except Cancelled as exc:
         raise Cancelled(f"{exc}{after}") from exc
     except SolveFailed as exc:
@@ -155,6 +177,47 @@ def serve(request: PlanRequest, library: Library | None = None, *,
         if checkpoint is not None:
             Path(checkpoint).unlink(missing_ok=True)
     return Served(traj, tid, path, False, note, stamp, records)
+
+
+def _approach(request: PlanRequest, library: Library, rule: NeighbourRule,
+              solve: Callable[..., Trajectory], solving: dict[str, str], namespace: str,
+              log: Callable[[str], None]) -> tuple[NeighbourStart | None, str]:
+    """The start from the nearest solved neighbour, reached in steps when it is farther than
+    ``rule.max_distance`` (each step solved from the one before and recorded); (None, why)
+    when there is none. A step that fails ends the steps: the request starts from the last
+    one solved."""
+    found = neighbours.nearest(library, request, rule)
+    if found is None:
+        return None, f"no solved neighbour within distance {rule.reach:g}: random seeds"
+    steps = neighbours.steps_towards(request, found, rule)
+    if not steps:
+        return None, (f"the nearest neighbour {found.trajectory_id} (distance "
+                      f"{found.distance:.2f}) differs in a parameter no step can change: "
+                      "random seeds")
+    try:
+        traj, _info = read_trajectory_with_info(found.path)
+    except McapReadError as exc:
+        return None, f"the nearest neighbour's file is unreadable ({exc}): random seeds"
+    start = NeighbourStart(traj, found.trajectory_id, found.distance / len(steps),
+                           rule.enter_eps)
+    done: list[str] = []
+    label = solving["label"]
+    for k, step in enumerate(steps[:-1], 1):
+        solving["label"] = f"{request.task} step {k} of {len(steps) - 1} towards the request"
+        try:
+            solved = solve(step, None, start, False)
+        except SolveFailed as exc:
+            log(f"{solving['label']} failed, starting from the last one solved: {exc}")
+            break
+        finally:
+            solving["label"] = label
+        tid = trajectory_id(step.to_dict())
+        prerequisites.record(library, solved, step, namespace=namespace)
+        done.append(tid)
+        start = NeighbourStart(solved, tid, start.distance, rule.enter_eps, tuple(done))
+    said = (f"started from the solved neighbour {found.trajectory_id} at distance "
+            f"{found.distance:.2f}" + (f", through {len(done)} recorded step(s)" if done else ""))
+    return start, said
 
 
 def _time_left(request: PlanRequest, deadline: float | None) -> PlanRequest:

@@ -114,6 +114,7 @@ class PlannerNode(Node):
         self.declare_parameter("animate", True)  # play TF/wrench/markers in real time
         self.declare_parameter("solver_overrides_yaml", "")  # PlannerSettings overrides
         self.declare_parameter("max_queue", 4)  # requests that may wait behind the running one
+        self.declare_parameter("seeding", "auto")  # auto | random | neighbour (planning.serve)
         for task in task_names():
             self.declare_parameter(f"default_nodes.{_param_key(task)}", 0)  # 0 = core default
 
@@ -218,7 +219,7 @@ class PlannerNode(Node):
                            solver_overrides=self.solver_overrides(),
                            use_library=bool(self.param("use_library")), started=start,
                            namespace=self.get_fully_qualified_name(),
-                           log=self.get_logger().info)
+                           log=self.get_logger().info, seeding=str(self.param("seeding")))
         except Cancelled as exc:
             return Outcome(False, f"canceled: {exc}", canceled=True)
         except InvalidRequest as exc:

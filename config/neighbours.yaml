@@ -1,0 +1,26 @@
+# Neighbour starts (planning/neighbours.py, docs/neighbours.md): a request with no identical
+# solution in the library starts from the nearest solved problem of the same robot, task and
+# friction model, and enters the ladder late, instead of climbing it from random seeds.
+#
+# Distance: d = sqrt(sum over the parameters of (difference / scale)^2). A parameter with no
+# scale here must be equal (text and yes/no parameters always), else the solution is no
+# neighbour. A neighbour with d <= max_distance is started from directly; one with
+# d <= reach is approached in steps of at most max_distance, each step solved and recorded
+# in the library (so the library grows along the path).
+max_distance: 1.0
+reach: 4.0
+scales:
+  mu: 0.5                 # the friction coefficient
+  nodes: 50               # N: a neighbour of another N is interpolated in time
+  final_eps: 0.0          # 0: must be equal
+  speed: 0.5              # m/s (steady state, acceleration, deceleration, turn, hop)
+  turn_deg: 15.0          # deg
+  heading_deg: 15.0       # deg (the monopod hop's direction)
+  horizon: 0.25           # s
+  swing_height: 0.05      # m
+  distance: 0.25          # m (the monopod hop)
+  flight_time: 0.05       # s
+# How the ladder is entered from the neighbour: the schedule's J_torque stages from
+# enter_eps down to the request's final eps, the first with config/solver.yaml's
+# stage_options.neighbour. Chosen from the measurements in docs/benchmarks.md.
+enter_eps: 1.0e-4

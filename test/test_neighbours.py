@@ -1,0 +1,148 @@
+"""Neighbour starts (planning/neighbours.py, optimize/trajectory_start.py,
+optimize/contact_modes.py): which solved problem is a neighbour, the steps towards a far one,
+a solution written into another problem, fixed contact modes, and serve() starting a real
+monopod hop from its neighbour, falling back to the seeds when that start fails."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from traj_gen.errors import InvalidRequest, SolveFailed
+from traj_gen.io.library import Library
+from traj_gen.planning import neighbours
+from traj_gen.planning.neighbours import Neighbour, NeighbourRule
+from traj_gen.request import PlanRequest
+
+RULE = NeighbourRule(max_distance=1.0, reach=4.0,
+                     scales={"mu": 0.5, "nodes": 50, "speed": 0.5, "turn_deg": 15.0})
+
+
+def _hop(**kw) -> PlanRequest:
+    fields = {"robot": "monopod", "task": "monopod-hop", "mu": 0.2, "nodes": 12, "seeds": [0],
+              "max_seed_attempts": 1, "final_eps": 1e-2, "backend": "casadi", **kw}
+    return PlanRequest(**fields)
+
+
+def test_distance_weighs_each_number_on_its_scale_and_rejects_other_kinds():
+    a = neighbours.describe(_hop(mu=0.2))
+    assert neighbours.distance(a, neighbours.describe(_hop(mu=0.7)), RULE) == pytest.approx(1.0)
+    both = neighbours.describe(_hop(mu=0.5, nodes=62))
+    assert neighbours.distance(a, both, RULE) == pytest.approx(np.hypot(0.6, 1.0))
+    # another friction model, or a number without a scale (the final eps), is no neighbour
+    assert neighbours.distance(a, neighbours.describe(_hop(friction="pyramid")), RULE) is None
+    assert neighbours.distance(a, neighbours.describe(_hop(final_eps=1e-3)), RULE) is None
+
+
+def test_nearest_takes_the_closest_recorded_problem_within_reach(tmp_path):
+    lib = Library(tmp_path)
+    for tid, mu, objective in (("a" * 16, 0.5, 2.0), ("b" * 16, 0.6, 1.0), ("c" * 16, 3.0, 0.1)):
+        (tmp_path / f"monopod-hop_{tid}.mcap").write_bytes(b"")
+        lib.add(tid, tmp_path / f"monopod-hop_{tid}.mcap",
+                {"problem": neighbours.describe(_hop(mu=mu)), "objective": objective})
+    found = neighbours.nearest(lib, _hop(mu=0.4), RULE)
+    assert found.trajectory_id == "a" * 16 and found.distance == pytest.approx(0.2)
+    assert neighbours.nearest(lib, _hop(mu=0.4), RULE, exclude=("a" * 16, "b" * 16)) is None
+    assert neighbours.nearest(lib, _hop(mu=0.4, friction="pyramid"), RULE) is None
+
+
+def test_a_far_neighbour_is_reached_in_equal_steps_ending_at_the_request():
+    target = PlanRequest(robot="biped", task="turn", target_speed=2.0, turn_angle=90.0,
+                         extras={"apex": {"q": [0.0] * 10, "dq": [0.0] * 10}})
+    there = neighbours.describe(replace(target, turn_angle=45.0))
+    found = Neighbour("d" * 16, None, 3.0, there)
+    steps = neighbours.steps_towards(target, found, RULE)
+    assert [s.turn_angle for s in steps] == [60.0, 75.0, 90.0]
+    assert steps[-1] is target
+    assert neighbours.steps_towards(target, replace(found, distance=0.8), RULE) == [target]
+
+
+def test_the_rule_names_a_bad_setting():
+    with pytest.raises(ValueError, match="max_distance"):
+        NeighbourRule.load({"max_distance": 9.0, "reach": 4.0})
+    with pytest.raises(ValueError, match="unknown settings"):
+        NeighbourRule.load({"radius": 1.0})
+    with pytest.raises(InvalidRequest, match="seeding"):
+        from traj_gen.planning.serve import serve
+
+        serve(_hop(), seeding="nearest")
+
+
+# ----- a real monopod hop started from its neighbour (N = 12, to eps 1e-2) ---------------------
+
+
+@pytest.fixture(scope="module")
+def library_with_a_hop(tmp_path_factory):
+    from traj_gen.planning.serve import serve
+
+    lib = Library(tmp_path_factory.mktemp("library"))
+    served = serve(_hop(mu=0.2), lib, seeding="random", log=lambda _text: None)
+    assert served.trajectory.verification["passed"]
+    return lib, served
+
+
+def test_a_request_beside_a_solved_one_starts_from_it_and_verifies(library_with_a_hop):
+    from traj_gen.planning.serve import serve
+
+    lib, first = library_with_a_hop
+    served = serve(_hop(mu=0.4), lib, log=lambda _text: None)
+    traj = served.trajectory
+    start = traj.request["start"]
+    assert start["used"] and start["neighbour"] == first.trajectory_id
+    assert start["distance"] == pytest.approx(0.4)
+    # entered at the final eps: one stage, no J_initialize, no random seed
+    assert [s.eps for s in traj.stages] == [1e-2]
+    assert traj.request["seed_used"] is None and traj.verification["passed"]
+    assert "started from the solved neighbour" in served.note
+    cold = first.trajectory
+    assert sum(s.iterations for s in traj.stages) < sum(s.iterations for s in cold.stages)
+    # random seeding ignores the neighbour; it is recorded like any solve
+    again = serve(_hop(mu=0.4, seeds=[1]), lib, seeding="random", log=lambda _text: None)
+    assert "start" not in again.trajectory.request
+    assert len(again.trajectory.stages) > 1
+
+
+def test_a_far_request_is_reached_in_recorded_steps(library_with_a_hop):
+    from traj_gen.planning.serve import serve
+
+    lib, _first = library_with_a_hop
+    before = set(lib.index())
+    served = serve(_hop(mu=1.4), lib, log=lambda _text: None,
+                   neighbour_rule=replace(RULE, max_distance=0.7))
+    start = served.trajectory.request["start"]
+    assert start["used"] and served.trajectory.verification["passed"]
+    added = set(lib.index()) - before - {served.trajectory_id}
+    # at least 1.2 from the nearest (mu 0.8 away on a scale of 0.5): the steps between are
+    # solved and recorded, each within 0.7 of the one before
+    assert len(start["steps"]) >= 1 and set(start["steps"]) == added
+    assert start["distance"] <= 0.7
+    assert f"through {len(added)} recorded step(s)" in served.note
+
+
+def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_and_says_so(library_with_a_hop,
+                                                                           tmp_path):
+    from traj_gen.optimize.settings import solver_settings
+    from traj_gen.planning.planner import merge_settings
+    from traj_gen.planning.serve import serve
+
+    lib, _first = library_with_a_hop
+    # One iteration cannot solve the last stage: the start fails as a real one does.
+    ladder = merge_settings(solver_settings()["ladder"],
+                            {"stage_options": {"neighbour": {"max_iter": 1}}})
+    served = serve(_hop(mu=0.3), lib, log=lambda _text: None,
+                   solver_overrides={"ladder": ladder})
+    start = served.trajectory.request["start"]
+    assert not start["used"] and "max_iter" in start["message"]
+    assert served.trajectory.request["seed_used"] == 0
+    assert served.trajectory.verification["passed"]
+    with pytest.raises(SolveFailed, match="neighbour start failed"):
+        serve(_hop(mu=0.25), lib, seeding="neighbour", log=lambda _text: None,
+              solver_overrides={"ladder": ladder})
+    with pytest.raises(SolveFailed, match="seeding 'neighbour'"):
+        serve(_hop(mu=3.0), Library(tmp_path), seeding="neighbour", log=lambda _text: None)

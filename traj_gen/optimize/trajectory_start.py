@@ -1,0 +1,121 @@
+"""A solved Trajectory written into a problem as its start (a neighbour start).
+
+The trajectory may have another N, another mu or other boundary conditions than the problem:
+it is the solution of a neighbouring problem. What is written:
+    node boundaries: the neighbour's node times at the same fractions of its node count
+        (tt0[n] = its time at node n * Nn / N, interpolated), so its horizon and the shape
+        of its step sizes are kept; hs = h / hM of this problem;
+    q, dq, ddq at this problem's collocation times: the polynomials the neighbour's
+        collocation implies on its nodes (CollocationPolynomials);
+    foot heights rho: recomputed from the written q (as seeding does);
+    torques and GRFs (per node): the neighbour's value on the node holding this node's
+        midpoint;
+    the friction variables: the force side from the GRFs with this problem's mu
+        (FrictionModel.write_forces), the slip side from the foot velocities (reseed_slip).
+Fixed variables (this problem's boundary conditions) keep their values, and every value is
+clipped into its bounds: the start is not feasible where the problems differ, and the first
+stage after it makes it so.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from traj_gen.optimize.collocation import RADAU_C
+from traj_gen.optimize.seeding import set_within_bounds, write_foot_heights, write_states
+from traj_gen.trajectory import COLLOCATION_POINTS, Trajectory
+
+if TYPE_CHECKING:
+    from traj_gen.optimize.problem import Problem
+
+
+class CollocationPolynomials:
+    """A solution's states as the polynomials its collocation implies: on node c, with
+    tau = (t - t0_c) / h_c and L_k the quadratic Lagrange basis on the Radau points,
+    ddq(tau) = sum_k ddq_ck L_k(tau), dq its integral from dq0_c and q the integral of dq
+    from q0_c. They pass through the solution's samples (to the quadrature's error), and their
+    values at another mesh's points satisfy its (3.27)-(3.28) to the same.
+
+    ``t0`` (N,) node start times, ``h`` (N,) steps in s, ``q0``/``dq0`` (N, nq) node starts,
+    ``ddq`` (N, 3, nq) at the collocation points."""
+
+    def __init__(self, t0: np.ndarray, h: np.ndarray, q0: np.ndarray, dq0: np.ndarray,
+                 ddq: np.ndarray) -> None:
+        self.t0, self.h, self.q0, self.dq0, self.ddq = t0, h, q0, dq0, ddq
+        basis = []
+        for k in range(3):
+            others = [RADAU_C[i] for i in range(3) if i != k]
+            lk = np.polynomial.Polynomial.fromroots(others)
+            basis.append(lk / lk(RADAU_C[k]))
+        self.L = basis
+        self.I1 = [b.integ() for b in basis]  # integ(): from 0
+        self.I2 = [b.integ(2) for b in basis]
+
+    @classmethod
+    def of_problem(cls, problem: Problem) -> CollocationPolynomials:
+        m, N, nq = problem.m, problem.N, problem.nq
+        return cls(problem.values(m.tt0).reshape(N),
+                   problem.h_nominal * problem.values(m.hs).reshape(N),
+                   problem.values(m.q0).reshape(N, nq), problem.values(m.dq0).reshape(N, nq),
+                   problem.values(m.ddq).reshape(N, 3, nq))
+
+    @classmethod
+    def of_trajectory(cls, traj: Trajectory) -> CollocationPolynomials:
+        N, nq = traj.n_nodes, traj.q.shape[1]
+        starts = np.arange(N) * COLLOCATION_POINTS  # sample of node n's start
+        return cls(np.asarray(traj.node_times[:-1], dtype=float),
+                   np.diff(np.asarray(traj.node_times, dtype=float)),
+                   traj.q[starts], traj.dq[starts], traj.ddq[1:].reshape(N, 3, nq))
+
+    def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, dq, ddq at ``times`` (any shape), each of shape times.shape + (nq,)."""
+        flat = np.asarray(times, dtype=float).reshape(-1)
+        c = np.clip(np.searchsorted(self.t0, flat, side="right") - 1, 0, len(self.t0) - 1)
+        h = self.h[c]
+        tau = np.clip((flat - self.t0[c]) / h, 0.0, 1.0)
+        L = np.stack([b(tau) for b in self.L], -1)  # (S, 3)
+        I1 = np.stack([b(tau) for b in self.I1], -1)
+        I2 = np.stack([b(tau) for b in self.I2], -1)
+        ddq_k = self.ddq[c]  # (S, 3, nq)
+        ddq = np.einsum("sk,ski->si", L, ddq_k)
+        dq = self.dq0[c] + h[:, None] * np.einsum("sk,ski->si", I1, ddq_k)
+        q = (self.q0[c] + (h * tau)[:, None] * self.dq0[c]
+             + (h ** 2)[:, None] * np.einsum("sk,ski->si", I2, ddq_k))
+        shape = (*np.shape(times), q.shape[-1])
+        return q.reshape(shape), dq.reshape(shape), ddq.reshape(shape)
+
+
+def write_trajectory(problem: Problem, traj: Trajectory) -> dict[str, Any]:
+    """Write ``traj`` into ``problem``'s variables (module docstring); returns what was
+    written, for the trajectory's request record."""
+    if tuple(traj.coordinates) != tuple(problem.robot.coordinates) \
+            or len(traj.feet) != problem.n_feet:
+        raise ValueError(f"a {traj.robot} trajectory cannot start a {problem.robot.name} "
+                         "problem")
+    m, N, Nn = problem.m, problem.N, traj.n_nodes
+    node_times = np.asarray(traj.node_times, dtype=float)
+    t0_all = np.interp(np.arange(N + 1) * Nn / N, np.arange(Nn + 1), node_times)
+    h = np.diff(t0_all)
+    t0 = t0_all[:-1]
+    tc = t0[:, None] + h[:, None] * RADAU_C[None, :]
+    states = CollocationPolynomials.of_trajectory(traj)
+    q, dq, ddq = states.at(tc)
+    q0, dq0, _ = states.at(t0)
+    write_states(problem, h / problem.h_nominal, t0, tc, q, dq, ddq, q0, dq0)
+    v_sum = write_foot_heights(problem, q, dq)
+
+    # the neighbour's node holding each node's midpoint
+    owner = np.clip(np.searchsorted(node_times, t0 + 0.5 * h, side="right") - 1, 0, Nn - 1)
+    taus = np.asarray(traj.tau, dtype=float) / problem.tau_max
+    grf = np.asarray(traj.grf, dtype=float) / problem.bw
+    for n in range(N):
+        for k in range(problem.n_joints):
+            set_within_bounds(m.taus[n, k], float(taus[owner[n], k]))
+        for f in range(problem.n_feet):
+            for a in range(3):
+                set_within_bounds(m.grf[n, f, a], float(grf[owner[n], f, a]))
+    problem.friction.write_forces(problem)
+    problem.friction.reseed_slip(problem, v_sum)
+    return {"nodes_from": Nn, "nodes_to": N, "duration_s": float(node_times[-1] - node_times[0])}

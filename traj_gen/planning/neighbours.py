@@ -1,0 +1,159 @@
+"""Neighbour starts: the solved problem a request starts from (config/neighbours.yaml).
+
+A request is described by what decides its solution (``describe``): its robot, task and
+friction model, which must be equal; and its numbers (mu, N, final eps and the task's
+validated parameters: speed, turn angle, horizon...), each compared on its scale. The
+library's index holds every recorded trajectory's description, so the nearest solved
+neighbour is found without opening a file. ``nearest`` returns it with its distance, and
+``steps_towards`` the requests between it and a farther request (each solved and recorded
+on the way, so the library grows along the path).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from traj_gen.io.library import Library, is_id
+from traj_gen.optimize.settings import load_yaml
+from traj_gen.planning.keys import keyed_params
+from traj_gen.request import PlanRequest
+from traj_gen.tasks import get_task
+
+SEEDINGS = ("auto", "random", "neighbour")
+_EQUAL = ("robot", "task", "friction")
+# Task parameters set by request fields rather than by extras (for the steps' requests).
+_REQUEST_FIELD = {"speed": "target_speed", "turn_deg": "turn_angle", "mu": "mu",
+                  "nodes": "nodes", "final_eps": "final_eps"}
+
+
+@dataclass(frozen=True)
+class NeighbourRule:
+    """config/neighbours.yaml: which solved problems are neighbours and how one is used."""
+
+    max_distance: float = 1.0
+    reach: float = 4.0
+    scales: dict[str, float] = field(default_factory=dict)
+    enter_eps: float = 1e-4
+
+    @classmethod
+    def load(cls, overrides: dict[str, Any] | None = None) -> NeighbourRule:
+        data = {**load_yaml("neighbours.yaml"), **(overrides or {})}
+        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ValueError(f"neighbours: unknown settings {unknown}; allowed "
+                             f"{sorted(cls.__dataclass_fields__)}")
+        rule = cls(max_distance=float(data.get("max_distance", 1.0)),
+                   reach=float(data.get("reach", 4.0)),
+                   scales={str(k): float(v) for k, v in (data.get("scales") or {}).items()},
+                   enter_eps=float(data.get("enter_eps", 1e-4)))
+        if not 0 < rule.max_distance <= rule.reach:
+            raise ValueError(f"neighbours.max_distance: allowed (0, reach = {rule.reach}], "
+                             f"got {rule.max_distance}")
+        if any(s < 0 for s in rule.scales.values()):
+            raise ValueError("neighbours.scales: allowed >= 0 (0: must be equal)")
+        if not rule.enter_eps > 0:
+            raise ValueError(f"neighbours.enter_eps: allowed > 0, got {rule.enter_eps}")
+        return rule
+
+
+def describe(request: PlanRequest) -> dict[str, Any]:
+    """What decides the request's solution, as plain values: the equal-only fields, and
+    ``numbers`` and ``kinds`` (the task's other parameters: text, yes/no, unset)."""
+    params = keyed_params(get_task(request.task).params(request))
+    numbers: dict[str, float] = {"mu": float(request.mu), "nodes": float(request.nodes),
+                                 "final_eps": float(request.final_eps)}
+    kinds: dict[str, Any] = {}
+    for name, value in params.items():
+        if isinstance(value, bool) or value is None or isinstance(value, str):
+            kinds[name] = value
+        elif isinstance(value, (int, float)):
+            numbers[name] = float(value)
+        # sequences (the apex state) follow from the other parameters: not compared
+    return {**{k: getattr(request, k) for k in _EQUAL}, "numbers": numbers, "kinds": kinds}
+
+
+def distance(a: dict[str, Any], b: dict[str, Any], rule: NeighbourRule) -> float | None:
+    """The distance between two descriptions, or None when they are no neighbours."""
+    if any(a.get(k) != b.get(k) for k in _EQUAL) or a.get("kinds") != b.get("kinds"):
+        return None
+    na, nb = a.get("numbers") or {}, b.get("numbers") or {}
+    if set(na) != set(nb):
+        return None
+    total = 0.0
+    for name, va in na.items():
+        diff = abs(va - nb[name])
+        scale = rule.scales.get(name, 0.0)
+        if diff <= 1e-9 * max(1.0, abs(va)):
+            continue
+        if scale <= 0:
+            return None
+        total += (diff / scale) ** 2
+    return math.sqrt(total)
+
+
+@dataclass(frozen=True)
+class Neighbour:
+    trajectory_id: str
+    path: Path
+    distance: float
+    description: dict[str, Any]
+
+
+def nearest(library: Library, request: PlanRequest, rule: NeighbourRule,
+            exclude: tuple[str, ...] = ()) -> Neighbour | None:
+    """The nearest recorded solution within ``rule.reach`` (of equals, the lower final
+    objective), or None. Entries recorded without a description are not considered."""
+    own = describe(request)
+    best: tuple[float, float, str] | None = None
+    found: Neighbour | None = None
+    for tid, entry in library.index().items():
+        if tid in exclude or not is_id(tid) or not isinstance(entry, dict):
+            continue
+        desc = entry.get("problem")
+        path = library.folder / str(entry.get("file", ""))
+        if not isinstance(desc, dict) or not path.is_file():
+            continue
+        d = distance(own, desc, rule)
+        if d is None or d > rule.reach:
+            continue
+        objective = entry.get("objective")
+        key = (d, objective if isinstance(objective, (int, float)) else math.inf, tid)
+        if best is None or key < best:
+            best, found = key, Neighbour(tid, path, d, desc)
+    return found
+
+
+def steps_towards(request: PlanRequest, neighbour: Neighbour,
+                  rule: NeighbourRule) -> list[PlanRequest]:
+    """The requests between ``neighbour`` and ``request``, each within ``max_distance`` of the
+    one before (the last is ``request`` itself); [request] when it is in range. Only numbers
+    a request field or an extra sets can be stepped; [] when another one differs."""
+    count = max(1, math.ceil(neighbour.distance / rule.max_distance - 1e-9))
+    if count == 1:
+        return [request]
+    own = describe(request)["numbers"]
+    theirs = neighbour.description["numbers"]
+    differing = {k: (theirs[k], v) for k, v in own.items() if abs(v - theirs[k]) > 1e-12}
+    fields = set(PlanRequest.__dataclass_fields__)
+    if any(_REQUEST_FIELD.get(k, k) not in fields and k not in request.extras
+           for k in differing):
+        return []
+    steps = []
+    for i in range(1, count):
+        frac = i / count
+        changes: dict[str, Any] = {}
+        extras = dict(request.extras)
+        for name, (start, end) in differing.items():
+            value = start + frac * (end - start)
+            target = _REQUEST_FIELD.get(name, name)
+            if name == "nodes":
+                continue  # the first step interpolates in time; every step has the request's N
+            if target in fields:
+                changes[target] = round(value, 9)
+            else:
+                extras[name] = round(value, 9)
+        steps.append(replace(request, extras=extras, **changes))
+    return [*steps, request]
