@@ -54,6 +54,13 @@ ladder:
                              # mu 0.2 slower on both seeds). bench/findings.md, 2026-12-17
     torque: {tol: 1.0e-4}    # same rule as time: monopod N=50, same optima
     final: {tol: 1.0e-6}     # the last stage is solved to the thesis's tol
+    neighbour:               # the first stage from a solved neighbour (config/neighbours.yaml):
+      mu_init: 1.0e-4        # its point is a solution of a nearby problem at the same eps, so
+      bound_push: 1.0e-6     # start the barrier low and leave the point where it is. Monopod
+      bound_frac: 1.0e-6     # N = 20, mu 0.2 -> 0.3 / 1.0: 72 / 424 iterations against 78 /
+      warm_start_init_point: "yes"  # max_iter (1500) cold; biped 45 -> 52.5 deg turn,
+      warm_start_bound_push: 1.0e-6  # N = 100: 345 iterations, J 82.84. 2026-12-24,
+      warm_start_slack_bound_push: 1.0e-6  # docs/benchmarks.md "Neighbour starts"
   fallback_options:          # the retry of a failed first solve (cold, same start)
     initialize: {mu_strategy: monotone}  # biped N=100 stage 0, seed 0: 510 iterations, where
                              # adaptive drove mu to 1e5 and took 741 iterations of 1.3-1.8 s

@@ -1,0 +1,171 @@
+"""Neighbour starts measured on the committed results (docs/benchmarks.md, "Neighbour
+starts"): each case plans one problem from a library that holds its neighbours but not the
+problem itself, and is compared with the random-seed optimum of the same problem.
+
+    python -m bench.neighbour_starts turns [--only right45 left60] [--out FILE.jsonl]
+    python -m bench.neighbour_starts steady
+    python -m bench.neighbour_starts hop [--seeds 0 1]
+
+turns: leave-one-out over Table 6.1 (the nine 2 m/s turns at N = 100, mu 0.2): the library
+    holds the optimum of the other eight and the steady gait; two angles no preset has
+    (right 52.5, left 75 deg) are planned from all nine.
+steady: 1.5 and 3 m/s at N = 100 from the optima of the 1, 2 and 4 m/s gaits.
+hop: the monopod hop at N = 50 from a neighbour of another mu (0.2 from 1.0 and back, 0.5
+    from either), each seed's random-seed solve against its neighbour start.
+Each case is one line of JSON (appended to ``--out``): wall time, iterations, the stage
+entered, J against the optimum, whether it verified, the neighbour and the steps taken.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from traj_gen.io.library import Library
+from traj_gen.planning.prerequisites import record
+from traj_gen.planning.serve import serve
+from traj_gen.request import PlanRequest
+from traj_gen.trajectory import Trajectory
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "docs/results/chapter5-6_runs"
+TURNS = ("right22p5", "right30", "right45", "right60", "right90", "left30", "left45",
+         "left60", "left90")
+NEW_TURNS = {"right52p5": 52.5, "left75": -75.0}
+
+
+def optimum(folder: Path) -> Trajectory:
+    """The lowest-J verified seed of a committed experiment."""
+    best = None
+    for path in sorted(folder.glob("seed_*.npz")):
+        traj = Trajectory.load(path)
+        if traj.verification.get("passed") and (
+                best is None or traj.stages[-1].objective < best.stages[-1].objective):
+            best = traj
+    if best is None:
+        raise SystemExit(f"{folder}: no verified seed")
+    return best
+
+
+def problem_of(traj: Trajectory, **changes: Any) -> PlanRequest:
+    """The request a trajectory solved, its apex attached as a state, with ``changes``."""
+    fields = set(PlanRequest.__dataclass_fields__)
+    data = {k: v for k, v in traj.request.items() if k in fields}
+    extras = dict(data.get("extras") or {})
+    params = traj.request.get("task_params") or {}
+    if "apex_q" in params:
+        extras.pop("apex_from", None)
+        extras["apex"] = {"q": params["apex_q"], "dq": params["apex_dq"]}
+    data["extras"] = extras
+    return replace(PlanRequest.from_dict(data), seeds=[0], max_seed_attempts=1,
+                   time_limit=0.0, **changes)
+
+
+def library_of(trajectories: list[Trajectory]) -> Library:
+    lib = Library(tempfile.mkdtemp(prefix="neighbours-"))
+    for traj in trajectories:
+        record(lib, traj, problem_of(traj))
+    return lib
+
+
+def plan_case(name: str, request: PlanRequest, lib: Library, reference: float | None,
+              seeding: str = "auto") -> dict[str, Any]:
+    t0 = time.monotonic()
+    try:
+        served = serve(request, lib, seeding=seeding, use_library=False,
+                       log=lambda _text: None)
+    except Exception as exc:  # a case that fails is a result too
+        return {"case": name, "failed": str(exc)[:400], "wall_s": time.monotonic() - t0}
+    traj = served.trajectory
+    start = traj.request.get("start") or {}
+    J = float(traj.stages[-1].objective)
+    return {"case": name, "wall_s": round(time.monotonic() - t0, 1),
+            "iterations": sum(int(s.iterations) for s in traj.stages),
+            "entered_stage": traj.stages[0].index, "J": round(J, 3),
+            "J_random_optimum": None if reference is None else round(reference, 3),
+            "J_ratio": None if reference is None else round(J / reference, 3),
+            "verified": bool(traj.verification.get("passed")),
+            "used_neighbour": bool(start.get("used")), "distance": start.get("distance"),
+            "steps": len(start.get("steps") or []), "message": start.get("message", ""),
+            "note": served.note, "load": os.getloadavg()[0]}
+
+
+def turn_cases(only: list[str]) -> list[tuple[str, PlanRequest, Library, float | None]]:
+    optima = {name: optimum(RUNS / f"biped_turn_{name}_2ms") for name in TURNS}
+    gait = optimum(RUNS / "biped_steady_2ms")
+    cases = []
+    for name in TURNS:
+        if only and name not in only:
+            continue
+        others = [t for n, t in optima.items() if n != name]
+        target = optima[name]
+        cases.append((name, problem_of(target), library_of([*others, gait]),
+                      float(target.stages[-1].objective)))
+    for name, angle in NEW_TURNS.items():
+        if only and name not in only:
+            continue
+        cases.append((name, problem_of(optima["right45"], turn_angle=angle),
+                      library_of([*optima.values(), gait]), None))
+    return cases
+
+
+def steady_cases(only: list[str]) -> list[tuple[str, PlanRequest, Library, float | None]]:
+    gaits = [optimum(RUNS / f"biped_steady_{v}ms") for v in ("1", "2", "4")]
+    lib = library_of(gaits)
+    return [(f"steady_{v}ms", problem_of(gaits[1], target_speed=v, nodes=100), lib, None)
+            for v in (1.5, 3.0) if not only or f"steady_{v}ms" in only]
+
+
+def hop_cases(seeds: list[int]) -> list[tuple[str, PlanRequest, Library, float | None]]:
+    cases = []
+    for seed in seeds:
+        def hop(mu: float, seed: int = seed) -> PlanRequest:
+            return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=50,
+                               seeds=[seed], max_seed_attempts=1)
+
+        solved = {}
+        for mu in (0.2, 0.5, 1.0):
+            t0 = time.monotonic()
+            traj = serve(hop(mu), None, log=lambda _text: None).trajectory
+            solved[mu] = (traj, time.monotonic() - t0)
+            print(json.dumps({"case": f"hop_mu{mu}_random_seed{seed}",
+                              "wall_s": round(solved[mu][1], 1),
+                              "iterations": sum(int(s.iterations) for s in traj.stages),
+                              "J": round(float(traj.stages[-1].objective), 4)}), flush=True)
+        for target, source in ((0.2, 1.0), (1.0, 0.2), (0.5, 0.2), (0.5, 1.0)):
+            lib = Library(tempfile.mkdtemp(prefix="neighbours-"))
+            record(lib, solved[source][0], hop(source))
+            cases.append((f"hop_mu{target}_from_mu{source}_seed{seed}", hop(target), lib,
+                          float(solved[target][0].stages[-1].objective)))
+    return cases
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("kind", choices=("turns", "steady", "hop"))
+    ap.add_argument("--only", nargs="*", default=[])
+    ap.add_argument("--seeds", nargs="*", type=int, default=[0, 1])
+    ap.add_argument("--out", type=Path)
+    args = ap.parse_args()
+    cases = {"turns": lambda: turn_cases(args.only), "steady": lambda: steady_cases(args.only),
+             "hop": lambda: hop_cases(args.seeds)}[args.kind]()
+    for name, request, lib, reference in cases:
+        row = plan_case(name, request, lib, reference)
+        line = json.dumps(row, default=str)
+        print(line, flush=True)
+        if args.out:
+            with open(args.out, "a") as f:
+                f.write(line + "\n")
+
+
+if __name__ == "__main__":
+    main()
