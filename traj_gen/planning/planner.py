@@ -67,6 +67,12 @@ class NeighbourStart:
     enter_eps: float = 1e-4
     steps: tuple[str, ...] = ()  # the ids of the steps solved on the way to it, if any
 
+    def record(self) -> dict[str, Any]:
+        """Where a solve started from, for its trajectory's ``request["start"]``."""
+        return {"strategy": "neighbour", "neighbour": self.source,
+                "distance": self.distance, "steps": list(self.steps),
+                "enter_eps": self.enter_eps}
+
 
 @dataclass
 class PlannerSettings:
@@ -151,7 +157,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
          heartbeat: Callable[[Heartbeat], None] | None = None,
          gait: Trajectory | None = None,
          checkpoint: str | Path | None = None,
-         start: NeighbourStart | None = None, seeds_after_start: bool = True) -> Trajectory:
+         start: NeighbourStart | None = None) -> Trajectory:
     """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled.
 
     ``progress`` gets every finished stage, ``heartbeat`` every iteration of the running one
@@ -161,9 +167,9 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     on from when it holds this problem and seed (optimize/checkpoint.py; what happened is
     in ``traj.request["checkpoint"]``). The caller removes it once the result is kept.
 
-    ``start``: a solved neighbour to start from, tried before the seeds; when it fails (its
-    ladder or the verifier), the seeds are tried as without it, and the trajectory says so
-    (``traj.request["start"]``); with ``seeds_after_start`` False, SolveFailed instead.
+    ``start``: solve from this solved neighbour instead of the seeds (what happened is in
+    ``traj.request["start"]``); SolveFailed when its ladder or the verifier fails (the
+    caller falls back to the seeds: planning.serve).
 
     ``robot`` skips loading the model again; ``backend`` replaces the one
     ``request.backend`` names (e.g. an instrumented wrapper). Where the time went before
@@ -198,7 +204,6 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     gait = gait_seed_for(task, params, settings, gait)
     n_variables = len(variable_values(problem.m))
     attempts: list[SeedAttempt] = []
-    start_record = None
     if start is not None:
         traj, start_record = _from_neighbour(start, request, problem, task, params, backend,
                                              cfg, settings, size, timings, progress=progress,
@@ -207,9 +212,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
         lap("neighbour_s")
         if traj is not None:
             return traj
-        if not seeds_after_start:
-            raise SolveFailed(f"the neighbour start failed: {start_record['message']}",
-                              timings=timings, problem_size=size)
+        raise SolveFailed(f"the neighbour start failed: {start_record['message']}",
+                          timings=timings, problem_size=size)
     for seed in request.seeds[: request.max_seed_attempts]:
         if stop():
             raise Cancelled("stopped before seeding")
@@ -266,8 +270,6 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                                      problem.coordinate_bounds.items()},
                "fallbacks": result.fallbacks,
                "elapsed_s": before + time.monotonic() - t_start, "timings": timings}
-        if start_record is not None:
-            req["start"] = start_record
         if saver is not None:
             req["checkpoint"] = {
                 "file": saver.path.name, "ignored": why_not or None,
@@ -283,8 +285,6 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                                     f"seed {seed}: verification failed: {failure_summary(report)}",
                                     report))
     tried = ", ".join(a.message for a in attempts) or "no seed tried"
-    if start_record is not None:
-        tried = f"the neighbour start: {start_record['message']}; then {tried}"
     raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts,
                       timings=timings, problem_size=size)
 
@@ -317,9 +317,7 @@ def _from_neighbour(start: NeighbourStart, request: PlanRequest, problem: Proble
     result = run_ladder(problem, backend, cfg, progress=progress, should_stop=should_stop,
                         deadline=deadline, seed=None, heartbeat=heartbeat, stages=stages)
     record: dict[str, Any] = {
-        "strategy": "neighbour", "neighbour": start.source, "distance": start.distance,
-        "steps": list(start.steps), "entered_stage": stages[0].index,
-        "enter_eps": start.enter_eps, **written,
+        **start.record(), "entered_stage": stages[0].index, **written,
         "iterations": sum(st.iterations for st in result.stages),
         "used": False, "message": ""}
     if not result.success:

@@ -95,12 +95,27 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     def solve(req: PlanRequest, checkpoint: str | Path | None = None,
               start: NeighbourStart | None = None, seeds_after_start: bool = True
               ) -> Trajectory:
+        """From ``start`` where given, then (if it fails and ``seeds_after_start``) from
+        the request's seeds, the trajectory saying why (``request["start"]``)."""
         settings = None if not solver_overrides else \
             PlannerSettings.load(solver_overrides, robot=req.robot, task=req.task)
-        return plan(_time_left(req, deadline), progress=on_stage, should_stop=stopping,
-                    settings=settings, heartbeat=heartbeat, checkpoint=checkpoint,
-                    gait=gait if req is request else None, start=start,
-                    seeds_after_start=seeds_after_start)
+
+        def run(r: PlanRequest, **kw: Any) -> Trajectory:
+            return plan(_time_left(r, deadline), progress=on_stage, should_stop=stopping,
+                        settings=settings, heartbeat=heartbeat,
+                        gait=gait if req is request else None, **kw)
+
+        if start is None:
+            return run(req, checkpoint=checkpoint)
+        try:
+            return run(replace(req, seeds=req.seeds[:1], max_seed_attempts=1), start=start)
+        except SolveFailed as exc:
+            if not seeds_after_start:
+                raise
+            failed = str(exc)
+        traj = run(req, checkpoint=checkpoint)
+        traj.request["start"] = {**start.record(), "used": False, "message": failed}
+        return traj
 
     def solve_prerequisite(pre: PlanRequest) -> Trajectory:
         solving["label"] = prerequisites.solve_label(pre)
