@@ -136,3 +136,12 @@ verify:                      # tolerances of optimize/verify.py
   foot_height: 1.0e-6
   motor: 1.0e-6
   bounds: 1.0e-6
+processes:                   # how a request's seeds run (planning/seed_processes.py;
+                             # docs/formulation.md, "Seeds side by side")
+  seed_workers: 0            # seeds solved side by side, one process each; 0 = one per core,
+                             # never more than the seeds to try; 1 = one after another
+  solver_process: auto       # auto: in a child process when there are seeds to run side by
+                             # side, a time limit or a stop (it can then be ended at once, and
+                             # a solver crash leaves the caller up); always; never: in the
+                             # caller's process, the time limit and a stop looked at between
+                             # Ipopt iterations only

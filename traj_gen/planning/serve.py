@@ -7,9 +7,10 @@ experiment (local or on the Dask grid). In order:
 2. resolve its prerequisites (the steady-state gait of a turn): from the library, else
    solved here with the same progress, stop and time limit, and recorded into the library;
 3. look the request itself up in the library by its trajectory id (``use_library``);
-4. solve it with ``plan``, going on from its stage checkpoint when one holds this problem
-   (the library's, or the caller's ``checkpoint``);
-5. record it into the library, and drop the checkpoint.
+4. solve it with ``plan``, its seeds side by side in solver processes
+   (``seed_processes.solve_seeds``), each going on from its stage checkpoint when one holds
+   this problem (the library's, or the caller's ``checkpoint``);
+5. record it into the library, and drop the checkpoints.
 
 Without a library (an experiment's seeds: their folder is the store), steps 3 and 5 are
 skipped and a prerequisite must already be attached. The caller keeps only its own concerns:
@@ -29,7 +30,8 @@ from traj_gen.io.library import Library, trajectory_id
 from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info
 from traj_gen.io.messages import trajectory_records
 from traj_gen.planning import prerequisites
-from traj_gen.planning.planner import PlannerSettings, plan
+from traj_gen.planning.planner import PlannerSettings
+from traj_gen.planning.seed_processes import ProcessSettings, seed_checkpoints, solve_seeds
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import StageStats, Trajectory
 
@@ -70,7 +72,7 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     started = now if started is None else min(started, now)
     pres = prerequisites.pending(request)
     deadline = started + request.time_limit if request.time_limit > 0 else None
-    stopping = should_stop or (lambda: False)
+    processes = ProcessSettings.load(solver_overrides)
     solving = {"label": request.task}  # which solve an error or a stage belongs to
     iterations = {"n": 0}
 
@@ -83,9 +85,10 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     def solve(req: PlanRequest, checkpoint: str | Path | None = None) -> Trajectory:
         settings = None if not solver_overrides else \
             PlannerSettings.load(solver_overrides, robot=req.robot, task=req.task)
-        return plan(_time_left(req, deadline), progress=on_stage, should_stop=stopping,
-                    settings=settings, heartbeat=heartbeat, checkpoint=checkpoint,
-                    gait=gait if req is request else None)
+        return solve_seeds(_time_left(req, deadline), progress=on_stage,
+                           should_stop=should_stop, settings=settings, heartbeat=heartbeat,
+                           checkpoint=checkpoint, gait=gait if req is request else None,
+                           processes=processes)
 
     def solve_prerequisite(pre: PlanRequest) -> Trajectory:
         solving["label"] = prerequisites.solve_label(pre)
@@ -152,8 +155,8 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     if library is not None:
         path = prerequisites.record(library, traj, request, namespace=namespace,
                                     wall_time=wall, stamp_ns=stamp, records=records)
-        if checkpoint is not None:
-            Path(checkpoint).unlink(missing_ok=True)
+        for saved in seed_checkpoints(checkpoint, request):
+            saved.unlink(missing_ok=True)
     return Served(traj, tid, path, False, note, stamp, records)
 
 

@@ -1,0 +1,346 @@
+"""solve_seeds(request): a request's seeds, side by side in solver processes, answered as
+``plan`` would answer them one after another.
+
+The rule of which result comes back is plan's: the first seed, in the request's order, whose
+ladder succeeds and whose trajectory passes verification; none: SolveFailed with every
+attempt. Each seed is its own one-seed ``plan`` (solver_process.SolverChild), up to
+``processes.seed_workers`` at a time. The lowest seed still undecided is the one waited for:
+once it succeeds the others are ended; once it fails, the next one is (it may be done
+already). So a seed that crawls no longer holds the others up, and the answer is the one the
+seeds would give in turn.
+
+The caller sees what it would see in turn too: the stages (``progress``) and heartbeats of the
+seed waited for as they come, a later seed's stages when its turn comes (they were kept),
+none of a seed after the one returned.
+
+The time limit and ``should_stop`` are looked at every POLL_S by this process, which ends
+the children at once: a cancel is answered within about a second, a time limit at most
+DEADLINE_GRACE_S + TERM_GRACE_S after it ran out (a child ends its own solve at the limit
+between two Ipopt iterations; one iteration can take minutes).
+
+Where there is nothing to gain from a child process the seeds are solved here, in turn
+(``ProcessSettings.mode``): one seed without a time limit and without a stop (an
+experiment's seed), or this process may not start children (a Dask worker is a daemonic
+process). ``traj.request["solve_process"]`` says which, and why.
+
+Stage checkpoints: with one seed to try, the caller's file; with more, one file per seed,
+``<checkpoint>.seed<k>`` (seed_checkpoint), so that seeds solving side by side do not write
+over each other's and each goes on from its own.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from multiprocessing.connection import wait
+from pathlib import Path
+from typing import Any
+
+from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
+from traj_gen.optimize.settings import solver_settings
+from traj_gen.planning.solver_process import Outcome, SolverChild, stop_all
+from traj_gen.request import PlanRequest
+from traj_gen.trajectory import StageStats, Trajectory
+
+POLL_S = 0.2  # how often the stop and the time limit are looked at while children solve
+DEADLINE_GRACE_S = 1.0  # after the time limit, the children's own answer is waited for this
+CHILD_MODES = ("auto", "always", "never")
+
+
+@dataclass(frozen=True)
+class ProcessSettings:
+    """config/solver.yaml's ``processes`` section.
+
+    seed_workers: seeds solved side by side, each in its own process; 0 = one per core
+      this process may use; never more than the seeds to try. 1: one after another.
+    solver_process: "auto": in a child process when that gains something (more than one seed
+      to try, a time limit or a stop to honour); "always": whenever this process may start
+      one; "never": in the caller's process, in turn (the time limit and a stop are then
+      looked at only between Ipopt iterations).
+    """
+
+    seed_workers: int = 0
+    solver_process: str = "auto"
+
+    @classmethod
+    def load(cls, overrides: dict[str, Any] | None = None) -> ProcessSettings:
+        data = dict(solver_settings().get("processes") or {})
+        data.update((overrides or {}).get("processes") or {})
+        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ValueError(f"processes: unknown settings {unknown}; allowed: "
+                             f"{sorted(cls.__dataclass_fields__)}")
+        workers = data.get("seed_workers", 0)
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+            raise ValueError(f"processes.seed_workers: allowed 0 (one per core) or a whole "
+                             f"number >= 1, got {workers!r}")
+        child = data.get("solver_process", "auto")
+        if child is True or child is False:  # YAML reads a bare yes/no as a bool
+            child = "always" if child else "never"
+        if child not in CHILD_MODES:
+            raise ValueError(f"processes.solver_process: allowed {list(CHILD_MODES)}, got "
+                             f"{child!r}")
+        return cls(seed_workers=workers, solver_process=child)
+
+    def workers(self, n_seeds: int) -> int:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+            else os.cpu_count() or 1
+        return max(1, min(self.seed_workers or cores, n_seeds))
+
+    def mode(self, request: PlanRequest, stoppable: bool) -> tuple[bool, str]:
+        """(solve in child processes?, why)."""
+        n = len(request.seeds[: request.max_seed_attempts])
+        if self.solver_process == "never":
+            return False, "processes.solver_process is 'never'"
+        if mp.current_process().daemon:
+            return False, ("this process is daemonic (a Dask worker, a multiprocessing pool) "
+                           "and may not start children")
+        if self.solver_process == "always":
+            return True, "processes.solver_process is 'always'"
+        reasons = [why for why, holds in (
+            (f"{n} seeds", n > 1 and self.workers(n) > 1),
+            ("a time limit", request.time_limit > 0), ("a stop to honour", stoppable)) if holds]
+        if not reasons:
+            return False, "one seed at a time, no time limit and no stop: nothing to gain"
+        return True, ", ".join(reasons)
+
+
+def seed_checkpoint(checkpoint: str | Path | None, seed: int, n_seeds: int) -> Path | None:
+    """Seed ``seed``'s stage checkpoint file: ``checkpoint`` itself when it is the only seed
+    to try, else ``<checkpoint>.seed<seed>``."""
+    if checkpoint is None:
+        return None
+    path = Path(checkpoint)
+    return path if n_seeds == 1 else path.with_name(f"{path.name}.seed{seed}")
+
+
+def seed_checkpoints(checkpoint: str | Path | None, request: PlanRequest) -> list[Path]:
+    """Every stage checkpoint file a solve of ``request`` may have left (to remove them)."""
+    seeds = request.seeds[: request.max_seed_attempts]
+    return [p for s in seeds if (p := seed_checkpoint(checkpoint, s, len(seeds))) is not None]
+
+
+def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | None = None,
+                should_stop: Callable[[], bool] | None = None, *, settings: Any = None,
+                heartbeat: Callable[[Any], None] | None = None,
+                gait: Trajectory | None = None, checkpoint: str | Path | None = None,
+                processes: ProcessSettings | None = None) -> Trajectory:
+    """``plan(request, ...)``'s answer (module docstring): the same arguments, the same
+    errors. ``processes``: default config/solver.yaml's."""
+    processes = processes or ProcessSettings.load()
+    seeds = list(request.seeds[: request.max_seed_attempts])
+    in_children, why = processes.mode(request, should_stop is not None)
+    workers = processes.workers(len(seeds)) if in_children else 1
+    jobs = [_Job(k, replace(request, seeds=[s], max_seed_attempts=1),
+                 seed_checkpoint(checkpoint, s, len(seeds))) for k, s in enumerate(seeds)]
+    t0 = time.monotonic()
+    deadline = t0 + request.time_limit if request.time_limit > 0 else None
+    turn = _Turn(jobs, progress, heartbeat)
+    if in_children:
+        _run_children(turn, workers, settings, gait, should_stop, deadline)
+    else:
+        _run_here(turn, settings, gait, should_stop, deadline)
+    traj = turn.answer(request, deadline, t0)
+    traj.request["solve_process"] = {
+        "children": in_children, "workers": workers, "why": why}
+    return traj
+
+
+@dataclass
+class _Job:
+    index: int
+    request: PlanRequest
+    checkpoint: Path | None
+    outcome: Outcome | None = None
+
+    @property
+    def seed(self) -> int:
+        return self.request.seeds[0]
+
+
+class _Turn:
+    """The seeds in order; the one whose turn it is gets its stages to the caller live."""
+
+    def __init__(self, jobs: list[_Job], progress: Callable[[StageStats], None] | None,
+                 heartbeat: Callable[[Any], None] | None) -> None:
+        self.jobs, self.progress, self.heartbeat = jobs, progress, heartbeat
+        self.at = 0  # index of the seed whose outcome decides next
+        self.kept: dict[int, list[StageStats]] = {j.index: [] for j in jobs}
+        self.seen: dict[int, list[StageStats]] = {j.index: [] for j in jobs}
+        self.last_beat: dict[int, Any] = {}
+
+    def stage(self, job: _Job, stage: StageStats) -> None:
+        self.seen[job.index].append(stage)
+        if job.index == self.at:
+            self._tell(stage)
+        else:
+            self.kept[job.index].append(stage)
+
+    def beat(self, job: _Job, beat: Any) -> None:
+        self.last_beat[job.index] = beat
+        if job.index == self.at and self.heartbeat is not None:
+            self.heartbeat(beat)
+
+    def _tell(self, stage: StageStats) -> None:
+        if self.progress is not None:
+            self.progress(stage)
+
+    def settle(self) -> bool:
+        """Move past every decided failure; True once the answer is known: a success, an
+        error to raise, a seed that ran out of time (as plan, the search ends there), or
+        every seed failed."""
+        while self.at < len(self.jobs):
+            job = self.jobs[self.at]
+            if job.outcome is None:
+                return False
+            if job.outcome.kind != "failed" or _ran_out_of_time(job.outcome):
+                return True
+            self.at += 1
+            if self.at < len(self.jobs):
+                for stage in self.kept[self.at]:
+                    self._tell(stage)
+                self.kept[self.at].clear()
+        return True
+
+    def answer(self, request: PlanRequest, deadline: float | None, t0: float) -> Trajectory:
+        """The decided seed's trajectory, or the error: SolveFailed with the attempts of
+        every seed up to the decided one, in order."""
+        attempts: list[Any] = []
+        timings: dict[str, float] = {}
+        size: dict[str, int] = {}
+        for job in self.jobs[: self.at + 1]:
+            out = job.outcome
+            if out is None:
+                break
+            if out.kind == "trajectory":
+                return out.value
+            if out.kind == "cancelled":
+                raise Cancelled(out.value)
+            if out.kind == "invalid":
+                field, message = out.value
+                raise InvalidRequest(field, message.split(": ", 1)[-1])
+            if out.kind == "error":
+                raise RuntimeError(f"seed {job.seed}: the solver process raised {out.value}")
+            if out.kind == "died":
+                attempts.append(_attempt(job.seed, self.seen[job.index],
+                                         f"seed {job.seed}: {out.message}"))
+                break  # as a crash in this process would: no seed after it
+            message, tried, took, problem_size = out.value
+            attempts += tried or [_attempt(job.seed, [], f"seed {job.seed}: {message}")]
+            for k, v in (took or {}).items():
+                timings[k] = timings.get(k, 0.0) + v
+            size = size or dict(problem_size or {})
+            if _ran_out_of_time(out):
+                break
+        tried = ", ".join(a.message for a in attempts) or "no seed tried"
+        text = f"no seed succeeded ({len(attempts)} tried): {tried}"
+        if deadline is not None and time.monotonic() >= deadline:
+            text = f"time_limit reached after {time.monotonic() - t0:.1f} s: {text}"
+        raise SolveFailed(text, attempts, timings=timings, problem_size=size)
+
+    def out_of_time(self, job: _Job) -> None:
+        """``job`` was ended at the time limit: its attempt, as the ladder records one."""
+        beat = self.last_beat.get(job.index)
+        done = self.seen[job.index]
+        index = beat.stage if beat is not None else (done[-1].index + 1 if done else 0)
+        eps = beat.eps if beat is not None else math.nan
+        where = f"during stage {index}" + ("" if beat is None else f" (eps = {eps:g})")
+        stage = StageStats(index, eps, beat.objective if beat is not None else "",
+                           "time_limit", False, beat.iterations if beat is not None else 0,
+                           beat.elapsed if beat is not None else 0.0, math.nan, math.nan,
+                           solves=0)
+        self.stage(job, stage)
+        job.outcome = Outcome("failed", (
+            "", [_attempt(job.seed, [*done],
+                          f"seed {job.seed}: time_limit reached {where}; its solver process "
+                          "was ended")], {}, {}))
+
+
+def _attempt(seed: int, stages: list[StageStats], message: str) -> Any:
+    from traj_gen.planning.planner import SeedAttempt
+
+    return SeedAttempt(seed, list(stages), message)
+
+
+def _run_here(turn: _Turn, settings: Any, gait: Trajectory | None,
+              should_stop: Callable[[], bool] | None, deadline: float | None) -> None:
+    """The seeds in turn, in this process (plan's own time limit and stop checks)."""
+    from traj_gen.planning.planner import load_robot_model, plan
+
+    robot = None
+    for job in turn.jobs:
+        robot = robot if robot is not None else load_robot_model(job.request.robot)
+        request = job.request if deadline is None else replace(
+            job.request, time_limit=max(deadline - time.monotonic(), 1e-9))
+        try:
+            traj = plan(request, progress=lambda s, job=job: turn.stage(job, s),
+                        should_stop=should_stop, settings=settings, robot=robot,
+                        heartbeat=None if turn.heartbeat is None
+                        else lambda h, job=job: turn.beat(job, h),
+                        gait=gait, checkpoint=job.checkpoint)
+            job.outcome = Outcome("trajectory", traj)
+        except SolveFailed as exc:
+            job.outcome = Outcome("failed", (str(exc), exc.attempts, exc.timings,
+                                             exc.problem_size))
+        if turn.settle():
+            return
+
+
+def _ran_out_of_time(outcome: Outcome) -> bool:
+    _message, attempts, _timings, _size = outcome.value
+    return any(s.status == "time_limit" for a in attempts for s in a.stages)
+
+
+def _run_children(turn: _Turn, workers: int, settings: Any, gait: Trajectory | None,
+                  should_stop: Callable[[], bool] | None, deadline: float | None) -> None:
+    """Up to ``workers`` seeds at a time in solver processes, until ``turn`` is settled."""
+    children: dict[int, SolverChild] = {}
+    pending = list(turn.jobs)
+    try:
+        while True:
+            while pending and len(children) < workers:
+                job = pending.pop(0)
+                children[job.index] = SolverChild(
+                    job.request, settings=settings, gait=gait, checkpoint=job.checkpoint,
+                    deadline=deadline, heartbeats=turn.heartbeat is not None)
+            wait([w for c in children.values() for w in c.waitables], timeout=POLL_S)
+            for index, child in list(children.items()):
+                job = turn.jobs[index]
+                for kind, value in child.messages():
+                    (turn.stage if kind == "stage" else turn.beat)(job, value)
+                if child.outcome is not None:
+                    job.outcome = children.pop(index).outcome
+            if turn.settle():
+                return
+            if should_stop is not None and should_stop():
+                raise Cancelled(_where(turn, "stopped"))
+            if deadline is not None and time.monotonic() >= deadline + DEADLINE_GRACE_S:
+                _time_up(turn, children)
+                return
+    finally:
+        stop_all(list(children.values()))
+
+
+def _time_up(turn: _Turn, children: dict[int, SolverChild]) -> None:
+    """The time limit has passed: the running seeds are ended, each an attempt that ran out
+    of time; the search ends at the one whose turn it was."""
+    stop_all(list(children.values()))
+    for index in sorted(children):
+        turn.out_of_time(turn.jobs[index])
+    children.clear()
+    turn.settle()
+
+
+def _where(turn: _Turn, what: str) -> str:
+    job = turn.jobs[min(turn.at, len(turn.jobs) - 1)]
+    beat = turn.last_beat.get(job.index)
+    done = turn.seen[job.index]
+    if beat is not None:
+        stage = f"during stage {beat.stage} (eps = {beat.eps:g})"
+    else:
+        stage = f"after stage {done[-1].index}" if done else "before its first stage"
+    return f"{what} {stage} of seed {job.seed}; its solver process was ended"

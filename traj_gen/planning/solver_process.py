@@ -1,0 +1,237 @@
+"""One seed's ``plan`` in a child process, so that the caller can end it at any moment.
+
+Inside the solver, a time limit and a stop are looked at only between Ipopt iterations, and
+one iteration (one MUMPS factorization) of the biped at N = 100 took 200-630 s. A child
+process can be ended at once (SIGTERM, then SIGKILL), and a crash in it (a segfault in the
+solver, the OOM killer's SIGKILL) ends only the child: the caller gets a SolveFailed that
+says how the solver process died, and goes on serving.
+
+The child is started with the "spawn" method (never "fork": the ROS node has threads, and a
+forked copy of their locks can hang). It sends back over a pipe every finished stage, every
+heartbeat (when the caller wants them), and at the end its outcome: the Trajectory, or what
+plan raised. The stage checkpoint is written by the child after every solved stage, so a
+stopped or killed child loses at most the stage it was in.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+import threading
+import time
+import traceback
+from dataclasses import dataclass, replace
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
+from traj_gen.request import PlanRequest
+
+# SIGTERM ends the child at once (it has no handler for it, MUMPS or not); SIGKILL after
+# this grace only if it did not.
+TERM_GRACE_S = 0.5
+_PARENT_CHECK_S = 0.5  # how often a child looks whether its parent is still there
+
+_running: dict[int, int] = {}  # pid -> seed of this process's live solver children
+_lock = threading.Lock()
+
+
+def running_solvers() -> dict[int, int]:
+    """pid -> seed of the solver children this process is running now (to watch or end
+    one from outside, e.g. a test that stands in for the OOM killer)."""
+    with _lock:
+        return dict(_running)
+
+
+@dataclass
+class Outcome:
+    """How one child ended: ``kind`` "trajectory", "failed", "cancelled", "invalid", "error"
+    (plan raised something unexpected) or "died" (no answer: killed or crashed)."""
+
+    kind: str
+    value: Any = None  # the Trajectory; the SolveFailed's (message, attempts, timings, size)
+    message: str = ""
+
+
+class SolverChild:
+    """``plan`` of a one-seed request in a child process (started at once)."""
+
+    def __init__(self, request: PlanRequest, *, settings: Any = None, gait: Any = None,
+                 checkpoint: str | Path | None = None, deadline: float | None = None,
+                 heartbeats: bool = False) -> None:
+        self.seed = request.seeds[0]
+        ctx = mp.get_context("spawn")
+        self._conn, child_end = ctx.Pipe(duplex=False)
+        self.process = ctx.Process(
+            target=_child_main, name=f"traj_gen solver, seed {self.seed}", daemon=True,
+            args=(child_end, request, settings, gait, checkpoint, deadline, heartbeats,
+                  os.getpid()))
+        self.process.start()
+        child_end.close()  # the parent's copy: EOF on ours once the child is gone
+        self.pid = self.process.pid
+        with _lock:
+            _running[self.pid] = self.seed
+        self.outcome: Outcome | None = None
+
+    @property
+    def waitables(self) -> list[Any]:
+        return [self._conn, self.process.sentinel]
+
+    def messages(self) -> list[tuple[str, Any]]:
+        """What the child sent since the last call ("stage", StageStats) / ("beat",
+        Heartbeat), without blocking; sets ``outcome`` once the child is done."""
+        got: list[tuple[str, Any]] = []
+        while self.outcome is None:
+            try:
+                if not self._conn.poll():
+                    if not self.process.is_alive():
+                        self._conn_drained_or_died()
+                    break
+                kind, value = self._conn.recv()
+            except (EOFError, OSError):
+                self._died()
+                break
+            except Exception as exc:  # a message cut off by the child's death
+                self._died(f"; its last message was unreadable ({exc})")
+                break
+            if kind in ("stage", "beat"):
+                got.append((kind, value))
+            else:
+                self.outcome = Outcome(kind, value)
+                self._reap()
+        return got
+
+    def _conn_drained_or_died(self) -> None:
+        # The child exited; whatever it sent before is still in the pipe.
+        if self._conn.poll(0.05):
+            return
+        self._died()
+
+    def _died(self, extra: str = "") -> None:
+        self.process.join(1.0)
+        self.outcome = Outcome("died", message=death_message(self.process.exitcode) + extra)
+        self._reap()
+
+    def stop(self) -> None:
+        """End the child now (SIGTERM, SIGKILL after TERM_GRACE_S) unless it is done."""
+        stop_all([self])
+
+    def _reap(self) -> None:
+        self.process.join(1.0)
+        with _lock:
+            _running.pop(self.pid, None)
+        self._conn.close()
+
+
+def stop_all(children: list[SolverChild]) -> None:
+    """End every still running child: all are sent SIGTERM first, so they share the grace."""
+    live = [c for c in children if c.process.is_alive()]
+    for c in live:
+        c.process.terminate()
+    end = time.monotonic() + TERM_GRACE_S
+    for c in live:
+        c.process.join(max(end - time.monotonic(), 0.0))
+    for c in live:
+        if c.process.is_alive():
+            c.process.kill()
+            c.process.join(1.0)
+    for c in children:
+        if c.outcome is None:
+            c.outcome = Outcome("stopped")
+        with _lock:
+            _running.pop(c.pid, None)
+        if not c._conn.closed:
+            c._conn.close()
+
+
+def death_message(exitcode: int | None) -> str:
+    """The solver process's end, in words, for a SolveFailed."""
+    if exitcode is None:
+        return "the solver process did not answer and did not end"
+    if exitcode < 0:
+        number = -exitcode
+        try:
+            name = signal.Signals(number).name
+        except ValueError:
+            name = "unknown signal"
+        why = {signal.SIGKILL: "; the kernel's OOM killer sends it when memory runs out",
+               signal.SIGSEGV: "; the solver crashed"}.get(number, "")
+        return f"the solver process died: killed by signal {number} ({name}{why})"
+    return f"the solver process died: it exited with code {exitcode} without an answer"
+
+
+# ----- the child -------------------------------------------------------------------------------
+
+def _child_main(conn: Connection, request: PlanRequest, settings: Any, gait: Any,
+                checkpoint: str | Path | None, deadline: float | None, heartbeats: bool,
+                parent: int) -> None:
+    # Ctrl-C in a terminal reaches the whole process group: the parent decides, and ends us.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
+    from traj_gen.planning.planner import plan
+
+    if deadline is not None:  # monotonic time is the machine's, the same in every process
+        request = replace(request, time_limit=max(deadline - time.monotonic(), 1e-9))
+    send = _Sender(conn)
+    report = _Reporter(send, heartbeats)
+    try:
+        traj = plan(request, progress=report.stage, settings=settings, heartbeat=report.beat,
+                    gait=gait, checkpoint=checkpoint)
+        report.flush()
+        send("trajectory", traj)
+    except SolveFailed as exc:
+        report.flush()
+        send("failed", (str(exc), exc.attempts, exc.timings, exc.problem_size))
+    except Cancelled as exc:
+        send("cancelled", str(exc))
+    except InvalidRequest as exc:
+        send("invalid", (exc.field, str(exc)))
+    except BaseException as exc:  # the parent raises it, with this traceback
+        send("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+    finally:
+        conn.close()
+
+
+class _Reporter:
+    """A finished stage is sent once its checkpoint is written: at the next stage's first
+    iteration (or the next stage, or the end). The ladder reports a stage before it saves
+    it, and a caller that stops the solve on a stage's report ends this process at once: it
+    would lose the stage it was told of."""
+
+    def __init__(self, send: _Sender, heartbeats: bool) -> None:
+        self.send, self.heartbeats = send, heartbeats
+        self.held: Any = None
+
+    def stage(self, stage: Any) -> None:
+        self.flush()
+        self.held = stage
+
+    def beat(self, beat: Any) -> None:
+        self.flush()
+        if self.heartbeats:
+            self.send("beat", beat)
+
+    def flush(self) -> None:
+        if self.held is not None:
+            held, self.held = self.held, None
+            self.send("stage", held)
+
+
+class _Sender:
+    """conn.send from the solving thread and, for heartbeats, nothing else at the same time."""
+
+    def __init__(self, conn: Connection) -> None:
+        self.conn, self.lock = conn, threading.Lock()
+
+    def __call__(self, kind: str, value: Any) -> None:
+        with self.lock:
+            self.conn.send((kind, value))
+
+
+def _exit_with_parent(parent: int) -> None:
+    # A parent killed outright (SIGKILL) cannot end its children: they end themselves.
+    while os.getppid() == parent:
+        time.sleep(_PARENT_CHECK_S)
+    os._exit(1)
