@@ -16,7 +16,9 @@ none of a seed after the one returned.
 The time limit and ``should_stop`` are looked at every POLL_S by this process, which ends
 the children at once: a cancel is answered within about a second, a time limit at most
 DEADLINE_GRACE_S + TERM_GRACE_S after it ran out (a child ends its own solve at the limit
-between two Ipopt iterations; one iteration can take minutes).
+between two Ipopt iterations; one iteration can take minutes). As in turn, the search ends
+at a seed that ran out of time, and at one whose solver process died (a crash, the OOM
+killer): SolveFailed says how it died.
 
 Where there is nothing to gain from a child process the seeds are solved here, in turn
 (``ProcessSettings.mode``): one seed without a time limit and without a stop (an
@@ -47,7 +49,7 @@ from traj_gen.request import PlanRequest
 from traj_gen.trajectory import StageStats, Trajectory
 
 POLL_S = 0.2  # how often the stop and the time limit are looked at while children solve
-DEADLINE_GRACE_S = 1.0  # after the time limit, the children's own answer is waited for this
+DEADLINE_GRACE_S = 0.5  # after the time limit, the children's own answer is waited for this
 CHILD_MODES = ("auto", "always", "never")
 
 
