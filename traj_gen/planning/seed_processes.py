@@ -244,9 +244,14 @@ class _Turn:
             text = f"time_limit reached after {time.monotonic() - t0:.1f} s: {text}"
         raise SolveFailed(text, attempts, timings=timings, problem_size=size)
 
+    def running(self, job: _Job) -> Any:
+        """The heartbeat of the stage ``job`` is in, or None (none yet; between stages)."""
+        beat, done = self.last_beat.get(job.index), self.seen[job.index]
+        return None if beat is None or (done and done[-1].index >= beat.stage) else beat
+
     def out_of_time(self, job: _Job) -> None:
         """``job`` was ended at the time limit: its attempt, as the ladder records one."""
-        beat = self.last_beat.get(job.index)
+        beat = self.running(job)
         done = self.seen[job.index]
         index = beat.stage if beat is not None else (done[-1].index + 1 if done else 0)
         eps = beat.eps if beat is not None else math.nan
@@ -339,10 +344,11 @@ def _time_up(turn: _Turn, children: dict[int, SolverChild]) -> None:
 
 def _where(turn: _Turn, what: str) -> str:
     job = turn.jobs[min(turn.at, len(turn.jobs) - 1)]
-    beat = turn.last_beat.get(job.index)
+    beat = turn.running(job)
     done = turn.seen[job.index]
     if beat is not None:
-        stage = f"during stage {beat.stage} (eps = {beat.eps:g})"
+        mesh = f", {beat.mesh}" if beat.mesh else ""
+        stage = f"during stage {beat.stage} (eps = {beat.eps:g}{mesh})"
     else:
         stage = f"after stage {done[-1].index}" if done else "before its first stage"
     return f"{what} {stage} of seed {job.seed}; its solver process was ended"

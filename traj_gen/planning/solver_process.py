@@ -33,6 +33,7 @@ from traj_gen.request import PlanRequest
 # this grace only if it did not.
 TERM_GRACE_S = 0.5
 _PARENT_CHECK_S = 0.5  # how often a child looks whether its parent is still there
+BEAT_EVERY_S = 1.0  # heartbeats sent at most this often when the caller asked for none
 
 _running: dict[int, int] = {}  # pid -> seed of this process's live solver children
 _lock = threading.Lock()
@@ -203,6 +204,7 @@ class _Reporter:
     def __init__(self, send: _Sender, heartbeats: bool) -> None:
         self.send, self.heartbeats = send, heartbeats
         self.held: Any = None
+        self.last_beat = (-1, 0.0)  # (stage, monotonic s) of the last heartbeat sent
 
     def stage(self, stage: Any) -> None:
         self.flush()
@@ -210,7 +212,12 @@ class _Reporter:
 
     def beat(self, beat: Any) -> None:
         self.flush()
-        if self.heartbeats:
+        # Without a caller's heartbeat, one a second still tells the parent where the solve
+        # is (a stop or a time limit then names the stage).
+        now = time.monotonic()
+        if self.heartbeats or beat.stage != self.last_beat[0] \
+                or now - self.last_beat[1] >= BEAT_EVERY_S:
+            self.last_beat = (beat.stage, now)
             self.send("beat", beat)
 
     def flush(self) -> None:
