@@ -66,8 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--checkpoint", metavar="FILE",
                       help="save the ladder here after every solved stage, and go on from "
                       "its last solved stage when FILE holds this problem (a stopped or "
-                      "killed plan); removed once the plan succeeds (default: the "
-                      "library's checkpoint of this request)")
+                      "killed plan); with more than one seed to try, FILE.seed<k> per "
+                      "seed; removed once the plan succeeds (default: the library's "
+                      "checkpoint of this request)")
     plan.set_defaults(func=_cmd_plan)
     # The replay runner imports rclpy only when it runs, so `plan` works without ROS.
     from traj_gen.experiments.cli import (
