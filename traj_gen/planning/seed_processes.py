@@ -126,6 +126,14 @@ def seed_checkpoints(checkpoint: str | Path | None, request: PlanRequest) -> lis
     return [p for s in seeds if (p := seed_checkpoint(checkpoint, s, len(seeds))) is not None]
 
 
+def remove_checkpoints(checkpoint: str | Path | None, request: PlanRequest) -> None:
+    """Drop every stage checkpoint of ``request`` (its trajectory is recorded), with a
+    half-written one a solver process ended in mid-write left behind."""
+    for path in seed_checkpoints(checkpoint, request):
+        path.unlink(missing_ok=True)
+        path.with_name(f"{path.name}.tmp").unlink(missing_ok=True)
+
+
 def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | None = None,
                 should_stop: Callable[[], bool] | None = None, *, settings: Any = None,
                 heartbeat: Callable[[Any], None] | None = None,

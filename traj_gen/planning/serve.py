@@ -31,7 +31,7 @@ from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info
 from traj_gen.io.messages import trajectory_records
 from traj_gen.planning import prerequisites
 from traj_gen.planning.planner import PlannerSettings
-from traj_gen.planning.seed_processes import ProcessSettings, seed_checkpoints, solve_seeds
+from traj_gen.planning.seed_processes import ProcessSettings, remove_checkpoints, solve_seeds
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import StageStats, Trajectory
 
@@ -155,8 +155,7 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     if library is not None:
         path = prerequisites.record(library, traj, request, namespace=namespace,
                                     wall_time=wall, stamp_ns=stamp, records=records)
-        for saved in seed_checkpoints(checkpoint, request):
-            saved.unlink(missing_ok=True)
+        remove_checkpoints(checkpoint, request)
     return Served(traj, tid, path, False, note, stamp, records)
 
 
