@@ -138,9 +138,11 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
                 should_stop: Callable[[], bool] | None = None, *, settings: Any = None,
                 heartbeat: Callable[[Any], None] | None = None,
                 gait: Trajectory | None = None, checkpoint: str | Path | None = None,
-                processes: ProcessSettings | None = None) -> Trajectory:
+                processes: ProcessSettings | None = None, **plan_options: Any) -> Trajectory:
     """``plan(request, ...)``'s answer (module docstring): the same arguments, the same
-    errors. ``processes``: default config/solver.yaml's."""
+    errors. ``processes``: default config/solver.yaml's. ``plan_options``: more of plan's
+    keyword arguments, handed to every seed's plan as they are (picklable: a solver process
+    gets a copy)."""
     processes = processes or ProcessSettings.load()
     seeds = list(request.seeds[: request.max_seed_attempts])
     in_children, why = processes.mode(request, should_stop is not None)
@@ -151,9 +153,10 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
     deadline = t0 + request.time_limit if request.time_limit > 0 else None
     turn = _Turn(jobs, progress, heartbeat)
     if in_children:
-        _run_children(turn, workers, settings, gait, should_stop, deadline)
+        _run_children(turn, workers, should_stop, deadline,
+                      dict(plan_options, settings=settings, gait=gait))
     else:
-        _run_here(turn, settings, gait, should_stop, deadline)
+        _run_here(turn, should_stop, deadline, dict(plan_options, settings=settings, gait=gait))
     traj = turn.answer(request, deadline, t0)
     traj.request["solve_process"] = {
         "children": in_children, "workers": workers, "why": why}
@@ -281,22 +284,22 @@ def _attempt(seed: int, stages: list[StageStats], message: str) -> Any:
     return SeedAttempt(seed, list(stages), message)
 
 
-def _run_here(turn: _Turn, settings: Any, gait: Trajectory | None,
-              should_stop: Callable[[], bool] | None, deadline: float | None) -> None:
+def _run_here(turn: _Turn, should_stop: Callable[[], bool] | None, deadline: float | None,
+              options: dict[str, Any]) -> None:
     """The seeds in turn, in this process (plan's own time limit and stop checks)."""
     from traj_gen.planning.planner import load_robot_model, plan
 
-    robot = None
+    robot = options.pop("robot", None)
     for job in turn.jobs:
         robot = robot if robot is not None else load_robot_model(job.request.robot)
         request = job.request if deadline is None else replace(
             job.request, time_limit=max(deadline - time.monotonic(), 1e-9))
         try:
             traj = plan(request, progress=lambda s, job=job: turn.stage(job, s),
-                        should_stop=should_stop, settings=settings, robot=robot,
+                        should_stop=should_stop, robot=robot,
                         heartbeat=None if turn.heartbeat is None
                         else lambda h, job=job: turn.beat(job, h),
-                        gait=gait, checkpoint=job.checkpoint)
+                        checkpoint=job.checkpoint, **options)
             job.outcome = Outcome("trajectory", traj)
         except SolveFailed as exc:
             job.outcome = Outcome("failed", (str(exc), exc.attempts, exc.timings,
@@ -310,8 +313,8 @@ def _ran_out_of_time(outcome: Outcome) -> bool:
     return any(s.status == "time_limit" for a in attempts for s in a.stages)
 
 
-def _run_children(turn: _Turn, workers: int, settings: Any, gait: Trajectory | None,
-                  should_stop: Callable[[], bool] | None, deadline: float | None) -> None:
+def _run_children(turn: _Turn, workers: int, should_stop: Callable[[], bool] | None,
+                  deadline: float | None, options: dict[str, Any]) -> None:
     """Up to ``workers`` seeds at a time in solver processes, until ``turn`` is settled."""
     children: dict[int, SolverChild] = {}
     pending = list(turn.jobs)
@@ -320,8 +323,8 @@ def _run_children(turn: _Turn, workers: int, settings: Any, gait: Trajectory | N
             while pending and len(children) < workers:
                 job = pending.pop(0)
                 children[job.index] = SolverChild(
-                    job.request, settings=settings, gait=gait, checkpoint=job.checkpoint,
-                    deadline=deadline, heartbeats=turn.heartbeat is not None)
+                    job.request, options, checkpoint=job.checkpoint, deadline=deadline,
+                    heartbeats=turn.heartbeat is not None)
             wait([w for c in children.values() for w in c.waitables], timeout=POLL_S)
             for index, child in list(children.items()):
                 job = turn.jobs[index]

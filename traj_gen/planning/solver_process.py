@@ -59,15 +59,16 @@ class Outcome:
 class SolverChild:
     """``plan`` of a one-seed request in a child process (started at once)."""
 
-    def __init__(self, request: PlanRequest, *, settings: Any = None, gait: Any = None,
+    def __init__(self, request: PlanRequest, options: dict[str, Any] | None = None, *,
                  checkpoint: str | Path | None = None, deadline: float | None = None,
                  heartbeats: bool = False) -> None:
+        """``options``: plan's other keyword arguments (settings, gait, ...), picklable."""
         self.seed = request.seeds[0]
         ctx = mp.get_context("spawn")
         self._conn, child_end = ctx.Pipe(duplex=False)
         self.process = ctx.Process(
             target=_child_main, name=f"traj_gen solver, seed {self.seed}", daemon=True,
-            args=(child_end, request, settings, gait, checkpoint, deadline, heartbeats,
+            args=(child_end, request, dict(options or {}), checkpoint, deadline, heartbeats,
                   os.getpid()))
         self.process.start()
         child_end.close()  # the parent's copy: EOF on ours once the child is gone
@@ -165,7 +166,7 @@ def death_message(exitcode: int | None) -> str:
 
 # ----- the child -------------------------------------------------------------------------------
 
-def _child_main(conn: Connection, request: PlanRequest, settings: Any, gait: Any,
+def _child_main(conn: Connection, request: PlanRequest, options: dict[str, Any],
                 checkpoint: str | Path | None, deadline: float | None, heartbeats: bool,
                 parent: int) -> None:
     # Ctrl-C in a terminal reaches the whole process group: the parent decides, and ends us.
@@ -178,8 +179,8 @@ def _child_main(conn: Connection, request: PlanRequest, settings: Any, gait: Any
     send = _Sender(conn)
     report = _Reporter(send, heartbeats)
     try:
-        traj = plan(request, progress=report.stage, settings=settings, heartbeat=report.beat,
-                    gait=gait, checkpoint=checkpoint)
+        traj = plan(request, progress=report.stage, heartbeat=report.beat,
+                    checkpoint=checkpoint, **options)
         report.flush()
         send("trajectory", traj)
     except SolveFailed as exc:
