@@ -85,7 +85,7 @@ def test_cli_plan_resolves_the_apex_and_records_the_gait(steady, tmp_path, capsy
         planned.append(req)
         return steady
 
-    monkeypatch.setattr(serving, "plan", fake_plan)
+    monkeypatch.setattr(serving, "solve_seeds", fake_plan)
     argv = ["plan", "deceleration", "--target-speed", str(SPEED), "--nodes", str(N),
             "--final-eps", str(FINAL_EPS), *[a for s in SEEDS for a in ("--seed", str(s))],
             "--max-seed-attempts", str(len(SEEDS)), "--backend", "casadi",
