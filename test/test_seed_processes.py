@@ -93,7 +93,7 @@ def test_a_stop_mid_solve_is_answered_within_two_seconds():
         asked.append(time.monotonic())  # stop at the first finished stage
 
     with pytest.raises(Cancelled) as info:
-        solve_seeds(_hop(nodes=50, final_eps=1e-4), progress=progress,
+        solve_seeds(_hop(final_eps=1e-4), progress=progress,
                     should_stop=lambda: bool(asked), processes=SIDE_BY_SIDE)
     assert time.monotonic() - asked[0] < 2.0
     assert "of seed 0; its solver process was ended" in str(info.value)
