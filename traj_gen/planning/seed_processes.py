@@ -143,6 +143,7 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
     errors. ``processes``: default config/solver.yaml's. ``plan_options``: more of plan's
     keyword arguments, handed to every seed's plan as they are (picklable: a solver process
     gets a copy)."""
+    request.validate()  # before it is split: no seed to try is a bad request, not a failure
     processes = processes or ProcessSettings.load()
     seeds = list(request.seeds[: request.max_seed_attempts])
     in_children, why = processes.mode(request, should_stop is not None)
@@ -157,7 +158,7 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
                       dict(plan_options, settings=settings, gait=gait))
     else:
         _run_here(turn, should_stop, deadline, dict(plan_options, settings=settings, gait=gait))
-    traj = turn.answer(request, deadline, t0)
+    traj = turn.answer(t0)
     traj.request["solve_process"] = {
         "children": in_children, "workers": workers, "why": why}
     return traj
@@ -219,9 +220,10 @@ class _Turn:
                 self.kept[self.at].clear()
         return True
 
-    def answer(self, request: PlanRequest, deadline: float | None, t0: float) -> Trajectory:
+    def answer(self, t0: float) -> Trajectory:
         """The decided seed's trajectory, or the error: SolveFailed with the attempts of
         every seed up to the decided one, in order."""
+        out_of_time = False
         attempts: list[Any] = []
         timings: dict[str, float] = {}
         size: dict[str, int] = {}
@@ -248,10 +250,11 @@ class _Turn:
                 timings[k] = timings.get(k, 0.0) + v
             size = size or dict(problem_size or {})
             if _ran_out_of_time(out):
+                out_of_time = True
                 break
         tried = ", ".join(a.message for a in attempts) or "no seed tried"
         text = f"no seed succeeded ({len(attempts)} tried): {tried}"
-        if deadline is not None and time.monotonic() >= deadline:
+        if out_of_time:
             text = f"time_limit reached after {time.monotonic() - t0:.1f} s: {text}"
         raise SolveFailed(text, attempts, timings=timings, problem_size=size)
 
