@@ -5,7 +5,9 @@
 side    the monopod hop at N = 50 (cone, mu 0.2, final eps 1e-4), seeds 0 and 1, each
         solved to its end: first one after the other in this process (plan of the one-seed
         request [0], then [1]), then both at once, each in its own solver process; reported:
-        the two wall times and their ratio (target <= 0.6). It needs both cores free.
+        the two wall times and their ratio (target <= 0.6), the CPU time each way, and the
+        best ratio the two seeds allow (the longer one's time over both): it needs both
+        cores free.
 time    the biped 2 m/s steady state at N = 100, seeds [0, 1], time_limit 30 s, through
         serve: the wall time until the SolveFailed (target <= 33 s), in solver processes and,
         for comparison, in this process (processes.solver_process "never").
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import time
 from dataclasses import replace
@@ -51,7 +54,7 @@ def side_by_side() -> dict[str, Any]:
 
     requests = [PlanRequest(**HOP, seeds=[s], max_seed_attempts=1) for s in (0, 1)]
     load0 = _load()
-    t0 = time.monotonic()
+    t0, cpu0 = time.monotonic(), time.process_time()
     in_turn = []
     for r in requests:
         t = time.monotonic()
@@ -59,7 +62,9 @@ def side_by_side() -> dict[str, Any]:
         in_turn.append({"seed": r.seeds[0], "wall_s": time.monotonic() - t,
                         "objective": traj.stages[-1].objective, "success": traj.success})
     sequential = time.monotonic() - t0
+    sequential_cpu = time.process_time() - cpu0
     load1 = _load()
+    children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
     children = [SolverChild(r) for r in requests]
     ended: dict[int, float] = {}
@@ -70,6 +75,10 @@ def side_by_side() -> dict[str, Any]:
                 ended[k] = time.monotonic() - t0
         time.sleep(0.05)
     parallel = time.monotonic() - t0
+    children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    children_cpu = sum(getattr(children1, f) - getattr(children0, f)
+                       for f in ("ru_utime", "ru_stime"))
+    walls = [r["wall_s"] for r in in_turn]
     at_once = [{"seed": c.seed, "wall_s": ended[k], "kind": c.outcome.kind,
                 "objective": c.outcome.value.stages[-1].objective
                 if c.outcome.kind == "trajectory" else None}
@@ -77,6 +86,10 @@ def side_by_side() -> dict[str, Any]:
     return {"what": "monopod hop N=50 seeds 0 and 1 each to its end", "request": HOP,
             "one_after_the_other_s": sequential, "side_by_side_s": parallel,
             "ratio": parallel / sequential, "in_turn": in_turn, "side_by_side": at_once,
+            # CPU s: the same work either way? and the best ratio these two seeds allow on
+            # two free cores (the longer seed alone, against both in turn)
+            "one_after_the_other_cpu_s": sequential_cpu, "side_by_side_cpu_s": children_cpu,
+            "best_ratio": max(walls) / sum(walls),
             "load_before": load0, "load_between": load1, "load_after": _load()}
 
 
@@ -151,7 +164,9 @@ def main() -> int:
         out["side"] = side_by_side()
         s = out["side"]
         print(f"seeds 0 and 1: one after the other {s['one_after_the_other_s']:.1f} s, side "
-              f"by side {s['side_by_side_s']:.1f} s: {s['ratio']:.2f}x", flush=True)
+              f"by side {s['side_by_side_s']:.1f} s: {s['ratio']:.2f}x (CPU "
+              f"{s['one_after_the_other_cpu_s']:.1f} / {s['side_by_side_cpu_s']:.1f} s; at "
+              f"best {s['best_ratio']:.2f}x)", flush=True)
     if "time" in a.parts:
         out["time_limit"] = time_limit()
     if "cancel" in a.parts:
