@@ -8,9 +8,9 @@ says how the solver process died, and goes on serving.
 
 The child is started with the "spawn" method (never "fork": the ROS node has threads, and a
 forked copy of their locks can hang). It sends back over a pipe every finished stage, every
-heartbeat (when the caller wants them), and at the end its outcome: the Trajectory, or what
-plan raised. The stage checkpoint is written by the child after every solved stage, so a
-stopped or killed child loses at most the stage it was in.
+heartbeat (one a second when the caller wants none: where the solve is), and at the end its
+outcome: the Trajectory, or what plan raised. The stage checkpoint is written by the child
+after every solved stage, so a stopped or killed child loses at most the stage it was in.
 """
 
 from __future__ import annotations
