@@ -10,10 +10,11 @@ experiment (local or on the Dask grid). In order:
 4. choose its start (``seeding``): the nearest solved neighbour in the library
    (planning/neighbours.py; a far one is approached in steps, each solved and recorded),
    else the request's random seeds;
-5. solve it with ``plan``, going on from its stage checkpoint when one holds this problem
-   (the library's, or the caller's ``checkpoint``); a neighbour start that fails falls back
-   to the seeds, and the trajectory says so;
-6. record it into the library, and drop the checkpoint.
+5. solve it with ``plan``, its seeds side by side in solver processes
+   (``seed_processes.solve_seeds``), each going on from its stage checkpoint when one holds
+   this problem (the library's, or the caller's ``checkpoint``); a neighbour start that
+   fails falls back to the seeds, and the trajectory says so;
+6. record it into the library, and drop the checkpoints.
 
 Without a library (an experiment's seeds: their folder is the store), steps 3, 4 and 6 are
 skipped and a prerequisite must already be attached. The caller keeps only its own concerns:
@@ -34,7 +35,8 @@ from traj_gen.io.mcap_io import McapReadError, read_trajectory_with_info
 from traj_gen.io.messages import trajectory_records
 from traj_gen.planning import neighbours, prerequisites
 from traj_gen.planning.neighbours import SEEDINGS, NeighbourRule
-from traj_gen.planning.planner import NeighbourStart, PlannerSettings, plan
+from traj_gen.planning.planner import NeighbourStart, PlannerSettings
+from traj_gen.planning.seed_processes import ProcessSettings, remove_checkpoints, solve_seeds
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import StageStats, Trajectory
 
@@ -82,7 +84,7 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     started = now if started is None else min(started, now)
     pres = prerequisites.pending(request)
     deadline = started + request.time_limit if request.time_limit > 0 else None
-    stopping = should_stop or (lambda: False)
+    processes = ProcessSettings.load(solver_overrides)
     solving = {"label": request.task}  # which solve an error or a stage belongs to
     iterations = {"n": 0}
 
@@ -101,9 +103,10 @@ def serve(request: PlanRequest, library: Library | None = None, *,
             PlannerSettings.load(solver_overrides, robot=req.robot, task=req.task)
 
         def run(r: PlanRequest, **kw: Any) -> Trajectory:
-            return plan(_time_left(r, deadline), progress=on_stage, should_stop=stopping,
-                        settings=settings, heartbeat=heartbeat,
-                        gait=gait if req is request else None, **kw)
+            return solve_seeds(_time_left(r, deadline), progress=on_stage,
+                               should_stop=should_stop, settings=settings,
+                               heartbeat=heartbeat, gait=gait if req is request else None,
+                               processes=processes, **kw)
 
         if start is None:
             return run(req, checkpoint=checkpoint)
@@ -189,8 +192,7 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     if library is not None:
         path = prerequisites.record(library, traj, request, namespace=namespace,
                                     wall_time=wall, stamp_ns=stamp, records=records)
-        if checkpoint is not None:
-            Path(checkpoint).unlink(missing_ok=True)
+        remove_checkpoints(checkpoint, request)
     return Served(traj, tid, path, False, note, stamp, records)
 
 
