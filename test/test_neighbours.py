@@ -146,3 +146,24 @@ def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_and_says_so(librar
               solver_overrides={"ladder": ladder})
     with pytest.raises(SolveFailed, match="seeding 'neighbour'"):
         serve(_hop(mu=3.0), Library(tmp_path), seeding="neighbour", log=lambda _text: None)
+
+
+def test_a_solution_written_into_its_own_problem_reads_back_and_another_n_keeps_its_times(
+        library_with_a_hop):
+    from traj_gen.optimize.trajectory_start import write_trajectory
+    from traj_gen.planning.planner import build_problem
+
+    _lib, first = library_with_a_hop
+    traj = first.trajectory
+    problem, _task, _params = build_problem(_hop(mu=0.2))
+    written = write_trajectory(problem, traj)
+    assert written["nodes_from"] == written["nodes_to"] == 12
+    nq = problem.nq
+    np.testing.assert_allclose(problem.values(problem.m.q).reshape(12, 3, nq),
+                               traj.q[1:].reshape(12, 3, nq), atol=1e-6)
+    np.testing.assert_allclose(problem.values(problem.m.grf) * problem.bw, traj.grf, atol=1e-6)
+    finer, _task, _params = build_problem(_hop(mu=0.2, nodes=24))
+    write_trajectory(finer, traj)
+    assert finer.duration() == pytest.approx(traj.duration, rel=1e-9)
+    # every second fine node starts where a neighbour node starts
+    np.testing.assert_allclose(finer.values(finer.m.tt0)[::2], traj.node_times[:-1], atol=1e-9)

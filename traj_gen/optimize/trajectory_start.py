@@ -5,8 +5,9 @@ it is the solution of a neighbouring problem. What is written:
     node boundaries: the neighbour's node times at the same fractions of its node count
         (tt0[n] = its time at node n * Nn / N, interpolated), so its horizon and the shape
         of its step sizes are kept; hs = h / hM of this problem;
-    q, dq, ddq at this problem's collocation times: the polynomials the neighbour's
-        collocation implies on its nodes (CollocationPolynomials);
+    q, dq, ddq at this problem's collocation times: the neighbour's own samples where N is
+        the same, else the polynomials its collocation implies on its nodes
+        (CollocationPolynomials);
     foot heights rho: recomputed from the written q (as seeding does);
     torques and GRFs (per node): the neighbour's value on the node holding this node's
         midpoint;
@@ -100,9 +101,16 @@ def write_trajectory(problem: Problem, traj: Trajectory) -> dict[str, Any]:
     h = np.diff(t0_all)
     t0 = t0_all[:-1]
     tc = t0[:, None] + h[:, None] * RADAU_C[None, :]
-    states = CollocationPolynomials.of_trajectory(traj)
-    q, dq, ddq = states.at(tc)
-    q0, dq0, _ = states.at(t0)
+    if Nn == N:  # the neighbour's own samples: exactly its collocation point
+        nq = problem.nq
+        starts = np.arange(N) * COLLOCATION_POINTS
+        q, dq, ddq = (np.asarray(a, dtype=float)[1:].reshape(N, 3, nq)
+                      for a in (traj.q, traj.dq, traj.ddq))
+        q0, dq0 = np.asarray(traj.q, dtype=float)[starts], np.asarray(traj.dq, dtype=float)[starts]
+    else:
+        states = CollocationPolynomials.of_trajectory(traj)
+        q, dq, ddq = states.at(tc)
+        q0, dq0, _ = states.at(t0)
     write_states(problem, h / problem.h_nominal, t0, tc, q, dq, ddq, q0, dq0)
     v_sum = write_foot_heights(problem, q, dq)
 
