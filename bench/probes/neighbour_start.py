@@ -14,30 +14,14 @@ import builtins
 import functools
 import json
 import time
-from dataclasses import replace
 
 import yaml
 
+from bench.neighbour_starts import problem_of
 from traj_gen.optimize.settings import solver_settings
 from traj_gen.planning.planner import NeighbourStart, PlannerSettings, merge_settings, plan
 from traj_gen.planning.progress import stage_printer
-from traj_gen.request import PlanRequest
 from traj_gen.trajectory import StageStats, Trajectory
-
-
-def neighbour_request(traj: Trajectory, changes: dict) -> PlanRequest:
-    """The neighbour's own request with ``changes``, its apex attached as a state."""
-    fields = set(PlanRequest.__dataclass_fields__)
-    data = {k: v for k, v in traj.request.items() if k in fields}
-    extras = dict(data.get("extras") or {})
-    tp = traj.request.get("task_params") or {}
-    if "apex_q" in tp:
-        extras.pop("apex_from", None)
-        extras["apex"] = {"q": tp["apex_q"], "dq": tp["apex_dq"]}
-    for key in [k for k in changes if k.startswith("extras.")]:
-        extras[key[len("extras."):]] = changes.pop(key)
-    data["extras"] = extras
-    return replace(PlanRequest.from_dict(data), **changes)
 
 
 def main() -> None:
@@ -52,7 +36,7 @@ def main() -> None:
     print = functools.partial(builtins.print, flush=True)
     traj = Trajectory.load(args.neighbour)
     changes = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
-    request = replace(neighbour_request(traj, changes), seeds=[0], max_seed_attempts=1)
+    request = problem_of(traj, **changes)
     start = NeighbourStart(traj, args.neighbour, enter_eps=args.enter_eps)
     t0 = time.monotonic()
     printer = stage_printer("neighbour", t0, print)

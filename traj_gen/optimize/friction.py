@@ -15,6 +15,7 @@ the hand count of what ``add`` creates (tested against the built model).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -37,6 +38,14 @@ def node_velocity_sums(problem: Problem, n: int, f: int) -> tuple:
 
 
 FORCE_ACTIVE = 1e-3  # BW: a tangential force above this has a direction worth keeping
+
+
+def node_forces(problem: Problem) -> Iterator[tuple[int, int, tuple[float, float, float]]]:
+    """(n, f, (lambda_x, lambda_y, lambda_z)) of every node and foot at the current point, BW."""
+    m = problem.m
+    for n in m.N:
+        for f in m.F:
+            yield n, f, tuple(m.grf[n, f, a].value or 0.0 for a in range(3))
 
 
 class FrictionModel(Protocol):
@@ -125,15 +134,12 @@ class ConeFriction:
         # lt and th are the polar form of the tangential GRF; the slack is recomputed with
         # this problem's mu (a start from another surface's solution).
         m = problem.m
-        mu = problem.spec.mu
-        for n in m.N:
-            for f in m.F:
-                lx, ly, lz = (m.grf[n, f, a].value or 0.0 for a in range(3))
-                lt = math.hypot(lx, ly)
-                set_within_bounds(m.fr_lt[n, f], lt)
-                if lt > FORCE_ACTIVE:
-                    set_within_bounds(m.fr_th[n, f], math.atan2(ly, lx))
-                set_within_bounds(m.fr_fs[n, f], mu * lz - lt)
+        for n, f, (lx, ly, lz) in node_forces(problem):
+            lt = math.hypot(lx, ly)
+            set_within_bounds(m.fr_lt[n, f], lt)
+            if lt > FORCE_ACTIVE:
+                set_within_bounds(m.fr_th[n, f], math.atan2(ly, lx))
+            set_within_bounds(m.fr_fs[n, f], problem.spec.mu * lz - lt)
 
     def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
         # Where friction acts, its direction (th) stays and the slip speed is the velocity's
@@ -243,14 +249,11 @@ class PyramidFriction:
 
     def write_forces(self, problem: Problem) -> None:
         m = problem.m
-        mu = problem.spec.mu
-        for n in m.N:
-            for f in m.F:
-                lx, ly, lz = (m.grf[n, f, a].value or 0.0 for a in range(3))
-                beta = (max(lx, 0.0), max(-lx, 0.0), max(ly, 0.0), max(-ly, 0.0))
-                for d in m.D4:
-                    set_within_bounds(m.fr_beta[n, f, d], beta[d])
-                set_within_bounds(m.fr_fs[n, f], mu * lz - sum(beta))
+        for n, f, (lx, ly, lz) in node_forces(problem):
+            beta = (max(lx, 0.0), max(-lx, 0.0), max(ly, 0.0), max(-ly, 0.0))
+            for d in m.D4:
+                set_within_bounds(m.fr_beta[n, f, d], beta[d])
+            set_within_bounds(m.fr_fs[n, f], problem.spec.mu * lz - sum(beta))
 
     def reseed_slip(self, problem: Problem, v_sum: np.ndarray) -> None:
         self.seed(problem, v_sum)  # its seed sets only gamma and the direction slacks
