@@ -198,13 +198,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     size.setdefault("complementarities", len(problem.complementarity_constraints()))
     lap("problem_size_s")
 
-    coarse = _CoarseMesh.build(request, settings, problem.robot)
-    lap("coarse_build_s")
-
-    gait = gait_seed_for(task, params, settings, gait)
-    n_variables = len(variable_values(problem.m))
-    attempts: list[SeedAttempt] = []
-    if start is not None:
+    if start is not None:  # no seeds, so no coarse mesh
         traj, start_record = _from_neighbour(start, request, problem, task, params, backend,
                                              cfg, settings, size, timings, progress=progress,
                                              should_stop=should_stop, deadline=deadline,
@@ -214,6 +208,12 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
             return traj
         raise SolveFailed(f"the neighbour start failed: {start_record['message']}",
                           timings=timings, problem_size=size)
+    coarse = _CoarseMesh.build(request, settings, problem.robot)
+    lap("coarse_build_s")
+
+    gait = gait_seed_for(task, params, settings, gait)
+    n_variables = len(variable_values(problem.m))
+    attempts: list[SeedAttempt] = []
     for seed in request.seeds[: request.max_seed_attempts]:
         if stop():
             raise Cancelled("stopped before seeding")
@@ -262,14 +262,9 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
             if deadline is not None and time.monotonic() >= deadline:
                 break
             continue
-        req = {**request.to_dict(), "seed_used": seed, "horizon": problem.spec.horizon,
-               "hip_limit": problem.robot.hip_limit,
-               "seeding": seeding, "coarse_start": coarse_record,
-               "task_params": params.__dict__,
-               "coordinate_bounds": {c: list(b) for c, b in
-                                     problem.coordinate_bounds.items()},
-               "fallbacks": result.fallbacks,
-               "elapsed_s": before + time.monotonic() - t_start, "timings": timings}
+        req = {**solved_record(request, problem, params, result.fallbacks, timings),
+               "seed_used": seed, "seeding": seeding, "coarse_start": coarse_record,
+               "elapsed_s": before + time.monotonic() - t_start}
         if saver is not None:
             req["checkpoint"] = {
                 "file": saver.path.name, "ignored": why_not or None,
@@ -287,6 +282,16 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     tried = ", ".join(a.message for a in attempts) or "no seed tried"
     raise SolveFailed(f"no seed succeeded ({len(attempts)} tried): {tried}", attempts,
                       timings=timings, problem_size=size)
+
+
+def solved_record(request: PlanRequest, problem: Problem, params: Any, fallbacks: int,
+                  timings: dict[str, float]) -> dict[str, Any]:
+    """The request as solved, for ``traj.request``: with the horizon, hip limit, task
+    parameters and coordinate bounds the problem was built with."""
+    return {**request.to_dict(), "horizon": problem.spec.horizon,
+            "hip_limit": problem.robot.hip_limit, "task_params": params.__dict__,
+            "coordinate_bounds": {c: list(b) for c, b in problem.coordinate_bounds.items()},
+            "fallbacks": fallbacks, "timings": timings}
 
 
 def verify(traj: Trajectory, problem: Problem, task: Any, params: Any, request: PlanRequest,
@@ -324,11 +329,8 @@ def _from_neighbour(start: NeighbourStart, request: PlanRequest, problem: Proble
         record.update(message=result.message.replace("seed None: ", ""),
                       wall_time_s=time.monotonic() - t0)
         return None, record
-    req = {**request.to_dict(), "seed_used": None, "horizon": problem.spec.horizon,
-           "hip_limit": problem.robot.hip_limit, "seeding": {"strategy": "neighbour"},
-           "task_params": params.__dict__,
-           "coordinate_bounds": {c: list(b) for c, b in problem.coordinate_bounds.items()},
-           "fallbacks": result.fallbacks, "timings": timings, "start": record}
+    req = {**solved_record(request, problem, params, result.fallbacks, timings),
+           "seed_used": None, "seeding": {"strategy": "neighbour"}, "start": record}
     traj = extract_trajectory(problem, task.name, req, result.stages, size)
     report = verify(traj, problem, task, params, request, cfg, settings)
     record["wall_time_s"] = time.monotonic() - t0

@@ -170,9 +170,11 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     if seeding != "random" and library is not None:
         rule = neighbour_rule or NeighbourRule.load()
         start, said = _approach(request, library, rule, solve, solving, namespace, log)
-        note = "; ".join(filter(None, [note, said]))
+        if start is None and seeding == "neighbour":
+            raise SolveFailed(f"seeding 'neighbour': {said}")
+        note = "; ".join(filter(None, [note, said if start else f"{said}: random seeds"]))
     if seeding == "neighbour" and start is None:
-        raise SolveFailed(f"seeding 'neighbour': {note or 'no library to look in'}")
+        raise SolveFailed("seeding 'neighbour': no library to look in")
     try:
         traj = solve(request, checkpoint, start, seeding != "neighbour")
     except Cancelled as exc:
@@ -205,16 +207,15 @@ def _approach(request: PlanRequest, library: Library, rule: NeighbourRule,
     one solved."""
     found = neighbours.nearest(library, request, rule)
     if found is None:
-        return None, f"no solved neighbour within distance {rule.reach:g}: random seeds"
+        return None, f"no solved neighbour within distance {rule.reach:g}"
     steps = neighbours.steps_towards(request, found, rule)
     if not steps:
         return None, (f"the nearest neighbour {found.trajectory_id} (distance "
-                      f"{found.distance:.2f}) differs in a parameter no step can change: "
-                      "random seeds")
+                      f"{found.distance:.2f}) differs in a parameter no step can change")
     try:
         traj, _info = read_trajectory_with_info(found.path)
     except McapReadError as exc:
-        return None, f"the nearest neighbour's file is unreadable ({exc}): random seeds"
+        return None, f"the nearest neighbour's file is unreadable ({exc})"
     start = NeighbourStart(traj, found.trajectory_id, found.distance / len(steps),
                            rule.enter_eps)
     done: list[str] = []
