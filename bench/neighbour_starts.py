@@ -3,8 +3,9 @@ starts"): each case plans one problem from a library that holds its neighbours b
 problem itself, and is compared with the random-seed optimum of the same problem.
 
     python -m bench.neighbour_starts turns [--only right45 left60] [--out FILE.jsonl]
-    python -m bench.neighbour_starts steady
-    python -m bench.neighbour_starts hop [--seeds 0 1]
+        [--points CACHE_DIR] [--multipliers]
+    python -m bench.neighbour_starts steady [--points CACHE_DIR]
+    python -m bench.neighbour_starts hop [--seeds 0 1] [--multipliers]
 
 turns: leave-one-out over Table 6.1 (the nine 2 m/s turns at N = 100, mu 0.2): the library
     holds the optimum of the other eight and the steady gait; two angles no preset has
@@ -14,6 +15,14 @@ hop: the monopod hop at N = 50 from a neighbour of another mu (0.2 from 1.0 and 
     from either), each seed's random-seed solve against its neighbour start.
 Each case is one line of JSON (appended to ``--out``): wall time, iterations, the stage
 entered, J against the optimum, whether it verified, the neighbour and the steps taken.
+
+--points: the committed trajectories carry no solver point (trajectory.SolverPoint), which a
+    library the planner fills keeps beside each file. Each library trajectory is first planned
+    again from itself (a neighbour start at distance 0), so the library holds it with its
+    point, as the planner would have recorded it; kept in CACHE_DIR for the next run, and
+    each such refresh printed as a line of its own. The hop's library is solved here, so it
+    has its points anyway.
+--multipliers: hand the neighbour's multipliers on too (config/neighbours.yaml multipliers).
 """
 
 from __future__ import annotations
@@ -31,10 +40,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from traj_gen.io.library import Library
+from traj_gen.planning.neighbours import NeighbourRule
+from traj_gen.planning.planner import NeighbourStart, plan
 from traj_gen.planning.prerequisites import record
 from traj_gen.planning.serve import serve
 from traj_gen.request import PlanRequest
-from traj_gen.trajectory import Trajectory
+from traj_gen.trajectory import SolverPoint, Trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "docs/results/chapter5-6_runs"
@@ -78,11 +89,11 @@ def library_of(trajectories: list[Trajectory]) -> Library:
 
 
 def plan_case(name: str, request: PlanRequest, lib: Library, reference: float | None,
-              seeding: str = "auto") -> dict[str, Any]:
+              seeding: str = "auto", rule: NeighbourRule | None = None) -> dict[str, Any]:
     t0 = time.monotonic()
     try:
         served = serve(request, lib, seeding=seeding, use_library=False,
-                       log=lambda _text: None)
+                       log=lambda _text: None, neighbour_rule=rule)
     except Exception as exc:  # a case that fails is a result too
         return {"case": name, "failed": str(exc)[:400], "wall_s": time.monotonic() - t0}
     traj = served.trajectory
@@ -96,18 +107,48 @@ def plan_case(name: str, request: PlanRequest, lib: Library, reference: float | 
             "verified": bool(traj.verification.get("passed")),
             "used_neighbour": bool(start.get("used")), "distance": start.get("distance"),
             "steps": len(start.get("steps") or []), "message": start.get("message", ""),
+            "written": start.get("written"), "multipliers": start.get("multipliers"),
             "note": served.note, "load": os.getloadavg()[0]}
 
 
-def turn_cases(only: list[str]) -> list[tuple[str, PlanRequest, Library, float | None]]:
-    optima = {name: optimum(RUNS / f"biped_turn_{name}_2ms") for name in TURNS}
-    gait = optimum(RUNS / "biped_steady_2ms")
+def with_point(name: str, traj: Trajectory, cache: Path | None) -> Trajectory:
+    """``traj`` planned again from itself, with its solver point (--points), from ``cache``
+    when an earlier run kept it there; ``traj`` itself without a cache."""
+    if cache is None:
+        return traj
+    file, point_file = cache / f"{name}.npz", cache / f"{name}.point.npz"
+    if file.is_file() and point_file.is_file():
+        kept = Trajectory.load(file)
+        kept.point = SolverPoint.load(point_file)
+        return kept
+    t0 = time.monotonic()
+    try:
+        again = plan(problem_of(traj), start=NeighbourStart(traj, "itself"))
+    except Exception as exc:  # keep the committed one: a start from its samples
+        print(json.dumps({"refresh": name, "failed": str(exc)[:300]}), flush=True)
+        return traj
+    print(json.dumps({"refresh": name, "wall_s": round(time.monotonic() - t0, 1),
+                      "iterations": sum(int(s.iterations) for s in again.stages),
+                      "J_committed": round(float(traj.stages[-1].objective), 3),
+                      "J": round(float(again.stages[-1].objective), 3),
+                      "verified": bool(again.verification.get("passed"))}), flush=True)
+    cache.mkdir(parents=True, exist_ok=True)
+    again.save(file)
+    again.point.save(point_file)
+    return again
+
+
+def turn_cases(only: list[str], cache: Path | None = None
+               ) -> list[tuple[str, PlanRequest, Library, float | None]]:
+    committed = {name: optimum(RUNS / f"biped_turn_{name}_2ms") for name in TURNS}
+    optima = {name: with_point(name, traj, cache) for name, traj in committed.items()}
+    gait = with_point("steady_2ms", optimum(RUNS / "biped_steady_2ms"), cache)
     cases = []
     for name in TURNS:
         if only and name not in only:
             continue
         others = [t for n, t in optima.items() if n != name]
-        target = optima[name]
+        target = committed[name]
         cases.append((name, problem_of(target), library_of([*others, gait]),
                       float(target.stages[-1].objective)))
     for name, angle in NEW_TURNS.items():
@@ -118,8 +159,10 @@ def turn_cases(only: list[str]) -> list[tuple[str, PlanRequest, Library, float |
     return cases
 
 
-def steady_cases(only: list[str]) -> list[tuple[str, PlanRequest, Library, float | None]]:
-    gaits = [optimum(RUNS / f"biped_steady_{v}ms") for v in ("1", "2", "4")]
+def steady_cases(only: list[str], cache: Path | None = None
+                 ) -> list[tuple[str, PlanRequest, Library, float | None]]:
+    gaits = [with_point(f"steady_{v}ms", optimum(RUNS / f"biped_steady_{v}ms"), cache)
+             for v in ("1", "2", "4")]
     lib = library_of(gaits)
     return [(f"steady_{v}ms", problem_of(gaits[1], target_speed=v, nodes=100), lib, None)
             for v in (1.5, 3.0) if not only or f"steady_{v}ms" in only]
@@ -155,11 +198,15 @@ def main() -> None:
     ap.add_argument("--only", nargs="*", default=[])
     ap.add_argument("--seeds", nargs="*", type=int, default=[0, 1])
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--points", type=Path, metavar="CACHE_DIR")
+    ap.add_argument("--multipliers", action="store_true")
     args = ap.parse_args()
-    cases = {"turns": lambda: turn_cases(args.only), "steady": lambda: steady_cases(args.only),
+    rule = NeighbourRule.load({"multipliers": True}) if args.multipliers else None
+    cases = {"turns": lambda: turn_cases(args.only, args.points),
+             "steady": lambda: steady_cases(args.only, args.points),
              "hop": lambda: hop_cases(args.seeds)}[args.kind]()
     for name, request, lib, reference in cases:
-        row = plan_case(name, request, lib, reference)
+        row = plan_case(name, request, lib, reference, rule=rule)
         line = json.dumps(row, default=str)
         print(line, flush=True)
         if args.out:

@@ -1,9 +1,10 @@
 """Seeds side by side and a time limit that holds (planning/seed_processes.py).
 
-    python -m bench.solver_processes [--parts side time cancel] [--out FILE]
+    python -m bench.solver_processes [--parts side time cancel] [--side hop|steady] [--out FILE]
 
-side    the monopod hop at N = 50 (cone, mu 0.2, final eps 1e-4), seeds 0 and 1, each
-        solved to its end: first one after the other in this process (plan of the one-seed
+side    the monopod hop at N = 50 (cone, mu 0.2, final eps 1e-4), or with ``--side steady``
+        the biped 2 m/s steady state at N = 100 (the request of ``time`` below), seeds 0 and
+        1, each solved to its end: first one after the other in this process (plan of the one-seed
         request [0], then [1]), then both at once, each in its own solver process; reported:
         the two wall times and their ratio (target <= 0.6), the CPU time each way, and the
         best ratio the two seeds allow (the longer one's time over both): it needs both
@@ -46,13 +47,16 @@ def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
-def side_by_side() -> dict[str, Any]:
-    """Seeds 0 and 1 of the hop: one after the other here, then both in solver processes."""
+def side_by_side(case: str = "hop") -> dict[str, Any]:
+    """Seeds 0 and 1 of ``case``: one after the other here, then both in solver processes."""
     from traj_gen.planning.planner import plan
     from traj_gen.planning.solver_process import SolverChild
     from traj_gen.request import PlanRequest
 
-    requests = [PlanRequest(**HOP, seeds=[s], max_seed_attempts=1) for s in (0, 1)]
+    fields, what = {"hop": (HOP, "monopod hop N=50"),
+                    "steady": (STEADY, "biped 2 m/s steady state N=100")}[case]
+    requests = [PlanRequest(**{**fields, "seeds": [s], "max_seed_attempts": 1})
+                for s in (0, 1)]
     load0 = _load()
     t0, cpu0 = time.monotonic(), time.process_time()
     in_turn = []
@@ -83,7 +87,7 @@ def side_by_side() -> dict[str, Any]:
                 "objective": c.outcome.value.stages[-1].objective
                 if c.outcome.kind == "trajectory" else None}
                for k, c in enumerate(children)]
-    return {"what": "monopod hop N=50 seeds 0 and 1 each to its end", "request": HOP,
+    return {"what": f"{what} seeds 0 and 1 each to its end", "request": fields,
             "one_after_the_other_s": sequential, "side_by_side_s": parallel,
             "ratio": parallel / sequential, "in_turn": in_turn, "side_by_side": at_once,
             # CPU s: the same work either way? and the best ratio these two seeds allow on
@@ -150,6 +154,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", nargs="+", default=["side", "time", "cancel"],
                     choices=["side", "time", "cancel"])
+    ap.add_argument("--side", default="hop", choices=["hop", "steady"],
+                    help="the request of the side part")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" /
                                          f"{time.strftime('%Y-%m-%d')}-solver-processes.json"))
     a = ap.parse_args()
@@ -161,7 +167,7 @@ def main() -> int:
     if path.is_file():  # parts measured at other times (a paused machine) add up
         out = {**json.loads(path.read_text()), **out}
     if "side" in a.parts:
-        out["side"] = side_by_side()
+        out["side"] = side_by_side(a.side)
         s = out["side"]
         print(f"seeds 0 and 1: one after the other {s['one_after_the_other_s']:.1f} s, side "
               f"by side {s['side_by_side_s']:.1f} s: {s['ratio']:.2f}x (CPU "

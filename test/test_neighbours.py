@@ -154,10 +154,11 @@ def test_a_solution_written_into_its_own_problem_reads_back_and_another_n_keeps_
     from traj_gen.planning.planner import build_problem
 
     _lib, first = library_with_a_hop
-    traj = first.trajectory
+    traj = replace(first.trajectory, point=None)  # its samples alone
     problem, _task, _params = build_problem(_hop(mu=0.2))
     written = write_trajectory(problem, traj)
     assert written["nodes_from"] == written["nodes_to"] == 12
+    assert written["written"] == "samples"
     nq = problem.nq
     np.testing.assert_allclose(problem.values(problem.m.q).reshape(12, 3, nq),
                                traj.q[1:].reshape(12, 3, nq), atol=1e-6)
@@ -167,3 +168,32 @@ def test_a_solution_written_into_its_own_problem_reads_back_and_another_n_keeps_
     assert finer.duration() == pytest.approx(traj.duration, rel=1e-9)
     # every second fine node starts where a neighbour node starts
     np.testing.assert_allclose(finer.values(finer.m.tt0)[::2], traj.node_times[:-1], atol=1e-9)
+
+
+def test_a_solution_keeps_its_solver_point_and_its_own_problem_restarts_from_it(
+        library_with_a_hop):
+    from traj_gen.planning.planner import NeighbourStart, plan
+
+    lib, first = library_with_a_hop
+    traj = first.trajectory
+    kept = lib.point_of(first.path)  # recorded beside the MCAP file, read back whole
+    assert kept is not None and kept.layout == traj.point.layout
+    np.testing.assert_array_equal(kept.values, traj.point.values)
+    np.testing.assert_array_equal(kept.lam_g, traj.point.lam_g)
+    from_point = plan(_hop(mu=0.2), start=NeighbourStart(traj, "itself", multipliers=True))
+    from_samples = plan(_hop(mu=0.2), start=NeighbourStart(replace(traj, point=None), "itself"))
+    assert from_point.request["start"]["written"] == "solver point"
+    assert from_point.request["start"]["multipliers"]
+    assert from_samples.request["start"]["written"] == "samples"
+    assert from_point.verification["passed"] and from_samples.verification["passed"]
+
+    def iterations(t):
+        return sum(s.iterations for s in t.stages)
+
+    # the point and its multipliers are the solution itself: its own problem is solved again
+    # where it stands, in fewer iterations than from the samples, which lose the multipliers
+    assert iterations(from_point) < iterations(from_samples)
+    assert from_point.stages[-1].objective == pytest.approx(traj.stages[-1].objective, rel=1e-5)
+    # another problem's layout (another N) is not written from the point
+    other = plan(_hop(mu=0.2, nodes=13), start=NeighbourStart(traj, "itself"))
+    assert other.request["start"]["written"] == "samples"

@@ -57,6 +57,39 @@ class StageStats:
 
 
 @dataclass
+class SolverPoint:
+    """The solver's whole point at a solution: every variable's value, in the model's own
+    order, and the multipliers where the solver handed them out (the backends' convention,
+    optimize/backends/base.py), with a fingerprint of the model's layout. A problem of the
+    same layout (the same robot, task, friction model and N: a neighbour) starts from it
+    exactly (optimize/trajectory_start.py). Kept in memory with the trajectory and in the
+    library beside its file, not in the trajectory's own files: it is the solver's, not the
+    robot's."""
+
+    layout: str
+    values: np.ndarray
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        arrays = {"values": self.values}
+        if self.lam_x is not None and self.lam_g is not None:
+            arrays.update(lam_x=self.lam_x, lam_g=self.lam_g)
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, layout=np.array(self.layout), **arrays)
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SolverPoint:
+        with np.load(Path(path), allow_pickle=False) as data:
+            lam = (data["lam_x"], data["lam_g"]) if "lam_x" in data else (None, None)
+            return cls(str(data["layout"]), data["values"], *lam)
+
+
+@dataclass
 class Trajectory:
     robot: str
     task: str
@@ -79,6 +112,9 @@ class Trajectory:
     extras: dict[str, np.ndarray] = field(default_factory=dict)  # e.g. slack variables per node
     # The file this trajectory was last loaded from or saved to ("": none); not stored in it.
     source_path: str = field(default="", compare=False)
+    # The solver's point it was extracted from, where the planner kept it: not stored in the
+    # trajectory's files (the library keeps it beside them).
+    point: SolverPoint | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n_nodes = self.tau.shape[0]

@@ -12,10 +12,13 @@ import hashlib
 import json
 import os
 import re
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from traj_gen.trajectory import SolverPoint
 
 DEFAULT_FOLDER = Path("~/.local/share/traj_gen/library")
 # Fields that do not change the solution and so are not part of the id.
@@ -62,6 +65,19 @@ class Library:
         return self.folder / "checkpoints" / self.path_for(task, traj_id).with_suffix(
             ".checkpoint").name
 
+    def point_path(self, path: Path) -> Path:
+        """Where the solver point of the trajectory in ``path`` is kept (trajectory.SolverPoint:
+        a neighbour start of the same layout starts from it exactly)."""
+        return path.with_suffix(".point.npz")
+
+    def point_of(self, path: Path) -> SolverPoint | None:
+        """The solver point kept beside ``path``; None when there is none or it is unreadable
+        (a start from the trajectory's samples is still possible)."""
+        try:
+            return SolverPoint.load(self.point_path(path))
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile):
+            return None
+
     def find(self, traj_id: str) -> Path | None:
         if not is_id(traj_id) or not self.folder.is_dir():
             return None
@@ -98,6 +114,8 @@ class Library:
         path = path or self.path_for(traj.task, traj_id)
         write_trajectory(path, traj, stamp_ns or time.time_ns(), namespace, traj_id, wall_time,
                          records=records)
+        if getattr(traj, "point", None) is not None:
+            traj.point.save(self.point_path(path))
         info: dict[str, Any] = {"task": traj.task, "robot": traj.robot,
                                 "duration": traj.duration, "nodes": traj.n_nodes}
         if problem_key:

@@ -16,17 +16,29 @@ it is the solution of a neighbouring problem. What is written:
 Fixed variables (this problem's boundary conditions) keep their values, and every value is
 clipped into its bounds: the start is not feasible where the problems differ, and the first
 stage after it makes it so.
+
+A trajectory that carries its solver point (Trajectory.point) of this problem's layout is
+written from that point instead: every variable exactly as the neighbour's solution had it,
+the friction force side recomputed only where mu differs. The samples alone lose the
+variables they do not hold (slacks, the friction variables, the collocation points' own
+accelerations), and the solver pays for them: biped 45 deg turn N = 100, its own problem
+written from its samples took 337 iterations to solve again, from its point 45; the 52.5 deg
+turn from it 213 iterations against 345 (2026-12-24, docs/benchmarks.md "Neighbour starts").
 """
 
 from __future__ import annotations
 
+import hashlib
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pyomo.environ as pe
 
+from traj_gen.optimize.backends.base import WarmStart
+from traj_gen.optimize.checkpoint import variable_values
 from traj_gen.optimize.collocation import RADAU_C
 from traj_gen.optimize.seeding import set_within_bounds, write_foot_heights, write_states
-from traj_gen.trajectory import COLLOCATION_POINTS, Trajectory
+from traj_gen.trajectory import COLLOCATION_POINTS, SolverPoint, Trajectory
 
 if TYPE_CHECKING:
     from traj_gen.optimize.problem import Problem
@@ -88,6 +100,49 @@ class CollocationPolynomials:
         return q.reshape(shape), dq.reshape(shape), ddq.reshape(shape)
 
 
+def model_layout(model: pe.ConcreteModel) -> str:
+    """A fingerprint of a model's variables and active constraints: their components' names
+    and sizes, in order. Two models of one layout order their variables, constraints and so
+    their multipliers alike."""
+    parts = [f"{c.name}:{len(c)}" for c in model.component_objects(pe.Var, descend_into=True)]
+    parts.append("|")
+    parts += [f"{c.name}:{sum(1 for d in c.values() if d.active)}"
+              for c in model.component_objects(pe.Constraint, active=True, descend_into=True)]
+    return hashlib.sha1(";".join(parts).encode()).hexdigest()
+
+
+def solver_point(problem: Problem, warm: WarmStart | None) -> SolverPoint:
+    """The point ``problem`` now holds (a solution), with ``warm``'s multipliers if any."""
+    lam_x, lam_g = (warm.lam_x, warm.lam_g) if warm is not None and warm.has_multipliers \
+        else (None, None)
+    return SolverPoint(model_layout(problem.m), variable_values(problem.m), lam_x, lam_g)
+
+
+def point_fits(problem: Problem, traj: Trajectory) -> bool:
+    """Does ``traj`` carry a solver point of ``problem``'s layout?"""
+    point = traj.point
+    return point is not None and point.layout == model_layout(problem.m)
+
+
+def point_multipliers(traj: Trajectory) -> WarmStart | None:
+    """The multipliers of ``traj``'s point as a warm start of the current values (None when
+    it has none); only for a problem it fits (point_fits)."""
+    point = traj.point
+    if point is None or point.lam_x is None or point.lam_g is None:
+        return None
+    return WarmStart(None, point.lam_x, point.lam_g)
+
+
+def _write_point(problem: Problem, traj: Trajectory) -> None:
+    assert traj.point is not None
+    variables = list(problem.m.component_data_objects(pe.Var, descend_into=True))
+    for var, value in zip(variables, traj.point.values, strict=True):
+        if not np.isnan(value):
+            set_within_bounds(var, float(value))
+    if abs(float(traj.request.get("mu", problem.spec.mu)) - problem.spec.mu) > 1e-12:
+        problem.friction.write_forces(problem)
+
+
 def write_trajectory(problem: Problem, traj: Trajectory) -> dict[str, Any]:
     """Write ``traj`` into ``problem``'s variables (module docstring); returns what was
     written, for the trajectory's request record."""
@@ -95,6 +150,11 @@ def write_trajectory(problem: Problem, traj: Trajectory) -> dict[str, Any]:
             or len(traj.feet) != problem.n_feet:
         raise ValueError(f"a {traj.robot} trajectory cannot start a {problem.robot.name} "
                          "problem")
+    duration = float(traj.node_times[-1] - traj.node_times[0])
+    if point_fits(problem, traj):
+        _write_point(problem, traj)
+        return {"nodes_from": traj.n_nodes, "nodes_to": problem.N, "duration_s": duration,
+                "written": "solver point"}
     m, N, Nn = problem.m, problem.N, traj.n_nodes
     node_times = np.asarray(traj.node_times, dtype=float)
     t0_all = np.interp(np.arange(N + 1) * Nn / N, np.arange(Nn + 1), node_times)
@@ -126,4 +186,4 @@ def write_trajectory(problem: Problem, traj: Trajectory) -> dict[str, Any]:
                 set_within_bounds(m.grf[n, f, a], float(grf[owner[n], f, a]))
     problem.friction.write_forces(problem)
     problem.friction.reseed_slip(problem, v_sum)
-    return {"nodes_from": Nn, "nodes_to": N, "duration_s": float(node_times[-1] - node_times[0])}
+    return {"nodes_from": Nn, "nodes_to": N, "duration_s": duration, "written": "samples"}

@@ -37,6 +37,8 @@ class NeighbourRule:
     reach: float = 4.0
     scales: dict[str, float] = field(default_factory=dict)
     enter_eps: float = 1e-4
+    # Hand the neighbour's multipliers on with its solver point (config/neighbours.yaml)?
+    multipliers: bool = False
 
     @classmethod
     def load(cls, overrides: dict[str, Any] | None = None) -> NeighbourRule:
@@ -48,7 +50,8 @@ class NeighbourRule:
         rule = cls(max_distance=float(data.get("max_distance", 1.0)),
                    reach=float(data.get("reach", 4.0)),
                    scales={str(k): float(v) for k, v in (data.get("scales") or {}).items()},
-                   enter_eps=float(data.get("enter_eps", 1e-4)))
+                   enter_eps=float(data.get("enter_eps", 1e-4)),
+                   multipliers=bool(data.get("multipliers", False)))
         if not 0 < rule.max_distance <= rule.reach:
             raise ValueError(f"neighbours.max_distance: allowed (0, reach = {rule.reach}], "
                              f"got {rule.max_distance}")

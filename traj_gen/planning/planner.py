@@ -40,7 +40,7 @@ from traj_gen.optimize.ladder import (
 from traj_gen.optimize.problem import Problem, ProblemSpec
 from traj_gen.optimize.seeding import GaitSeed, seed_problem
 from traj_gen.optimize.settings import solver_settings
-from traj_gen.optimize.trajectory_start import write_trajectory
+from traj_gen.optimize.trajectory_start import point_multipliers, solver_point, write_trajectory
 from traj_gen.optimize.verify import VerifyTolerances, failure_summary, verify_trajectory
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import get_task, validate_request
@@ -66,6 +66,8 @@ class NeighbourStart:
     distance: float = 0.0
     enter_eps: float = 1e-4
     steps: tuple[str, ...] = ()  # the ids of the steps solved on the way to it, if any
+    # Hand its solver point's multipliers on too (where the point fits the problem)?
+    multipliers: bool = False
 
     def record(self) -> dict[str, Any]:
         """Where a solve started from, for its trajectory's ``request["start"]``."""
@@ -271,6 +273,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
                 "resumed_after_stage": None if saved is None else saved.last_stage.index,
                 "save_errors": saver.errors}
         traj = extract_trajectory(problem, task.name, req, result.stages, size)
+        traj.point = solver_point(problem, result.warm)
         traj.extras.update(stage_history(history))
         report = verify(traj, problem, task, params, request, cfg, settings)
         lap("extract_verify_s")
@@ -318,11 +321,15 @@ def _from_neighbour(start: NeighbourStart, request: PlanRequest, problem: Proble
     """Solve ``problem`` from ``start``: (the verified trajectory or None, what happened)."""
     t0 = time.monotonic()
     written = write_trajectory(problem, start.trajectory)
+    warm = point_multipliers(start.trajectory) \
+        if start.multipliers and written["written"] == "solver point" else None
     stages = enter_at(cfg, max(start.enter_eps, cfg.final_eps))  # a request of a looser eps
     result = run_ladder(problem, backend, cfg, progress=progress, should_stop=should_stop,
-                        deadline=deadline, seed=None, heartbeat=heartbeat, stages=stages)
+                        deadline=deadline, seed=None, heartbeat=heartbeat, stages=stages,
+                        resume=None if warm is None else LadderState([], warm, None, 0))
     record: dict[str, Any] = {
         **start.record(), "entered_stage": stages[0].index, **written,
+        "multipliers": warm is not None,
         "iterations": sum(st.iterations for st in result.stages),
         "used": False, "message": ""}
     if not result.success:
@@ -332,6 +339,7 @@ def _from_neighbour(start: NeighbourStart, request: PlanRequest, problem: Proble
     req = {**solved_record(request, problem, params, result.fallbacks, timings),
            "seed_used": None, "seeding": {"strategy": "neighbour"}, "start": record}
     traj = extract_trajectory(problem, task.name, req, result.stages, size)
+    traj.point = solver_point(problem, result.warm)
     report = verify(traj, problem, task, params, request, cfg, settings)
     record["wall_time_s"] = time.monotonic() - t0
     req["elapsed_s"] = record["wall_time_s"]

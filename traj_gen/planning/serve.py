@@ -216,8 +216,9 @@ def _approach(request: PlanRequest, library: Library, rule: NeighbourRule,
         traj, _info = read_trajectory_with_info(found.path)
     except McapReadError as exc:
         return None, f"the nearest neighbour's file is unreadable ({exc})"
+    traj.point = library.point_of(found.path)
     start = NeighbourStart(traj, found.trajectory_id, found.distance / len(steps),
-                           rule.enter_eps)
+                           rule.enter_eps, multipliers=rule.multipliers)
     done: list[str] = []
     label = solving["label"]
     for k, step in enumerate(steps[:-1], 1):
@@ -232,7 +233,8 @@ def _approach(request: PlanRequest, library: Library, rule: NeighbourRule,
         tid = trajectory_id(step.to_dict())
         prerequisites.record(library, solved, step, namespace=namespace)
         done.append(tid)
-        start = NeighbourStart(solved, tid, start.distance, rule.enter_eps, tuple(done))
+        start = NeighbourStart(solved, tid, start.distance, rule.enter_eps, tuple(done),
+                               rule.multipliers)
     said = (f"started from the solved neighbour {found.trajectory_id} at distance "
             f"{found.distance:.2f}" + (f", through {len(done)} recorded step(s)" if done else ""))
     return start, said
