@@ -24,3 +24,12 @@ scales:
 # enter_eps down to the request's final eps, the first with config/solver.yaml's
 # stage_options.neighbour. Chosen from the measurements in docs/benchmarks.md.
 enter_eps: 1.0e-4
+# A neighbour that was recorded with its solver point (the planner keeps one beside each
+# solution it records) of the request's layout (same robot, task, friction model and N) is
+# written from that point, every variable as it was; else from its samples. Its multipliers
+# go with it only when this says so: they made each iteration dearer and won J in 3 of 6
+# cases (2026-12-24, one probe each: biped 45 -> 52.5 deg turn N = 100, 213 -> 296
+# iterations, 35 -> 62 s, J 82.78 -> 77.94; monopod hop N = 50 seeds 0/1, mu 1.0 -> 0.2 and
+# 0.2 -> 1.0: 19-47 s -> 27-94 s, J the same 1.0 -> 0.2, 1.26 -> 0.65 and 1.24 -> 0.69
+# 0.2 -> 1.0). docs/benchmarks.md "Neighbour starts".
+multipliers: false
