@@ -171,7 +171,7 @@ def test_a_solution_written_into_its_own_problem_reads_back_and_another_n_keeps_
 
 
 def test_a_solution_keeps_its_solver_point_and_its_own_problem_restarts_from_it(
-        library_with_a_hop):
+        library_with_a_hop, tmp_path):
     from traj_gen.planning.planner import NeighbourStart, plan
 
     lib, first = library_with_a_hop
@@ -197,3 +197,11 @@ def test_a_solution_keeps_its_solver_point_and_its_own_problem_restarts_from_it(
     # another problem's layout (another N) is not written from the point
     other = plan(_hop(mu=0.2, nodes=13), start=NeighbourStart(traj, "itself"))
     assert other.request["start"]["written"] == "samples"
+    # a file recorded again without a point loses the old one: it belonged to another solution
+    from traj_gen.planning.prerequisites import record
+
+    fresh = Library(tmp_path)
+    path = record(fresh, traj, _hop(mu=0.2))
+    assert fresh.point_of(path) is not None
+    record(fresh, replace(traj, point=None), _hop(mu=0.2))
+    assert fresh.point_of(path) is None

@@ -114,8 +114,11 @@ class Library:
         path = path or self.path_for(traj.task, traj_id)
         write_trajectory(path, traj, stamp_ns or time.time_ns(), namespace, traj_id, wall_time,
                          records=records)
-        if getattr(traj, "point", None) is not None:
-            traj.point.save(self.point_path(path))
+        point = getattr(traj, "point", None)
+        if point is not None:
+            point.save(self.point_path(path))
+        else:  # a point left from an earlier solution of this file would start the wrong one
+            self.point_path(path).unlink(missing_ok=True)
         info: dict[str, Any] = {"task": traj.task, "robot": traj.robot,
                                 "duration": traj.duration, "nodes": traj.n_nodes}
         if problem_key:

@@ -19,11 +19,12 @@ stage after it makes it so.
 
 A trajectory that carries its solver point (Trajectory.point) of this problem's layout is
 written from that point instead: every variable exactly as the neighbour's solution had it,
-the friction force side recomputed only where mu differs. The samples alone lose the
-variables they do not hold (slacks, the friction variables, the collocation points' own
-accelerations), and the solver pays for them: biped 45 deg turn N = 100, its own problem
-written from its samples took 337 iterations to solve again, from its point 45; the 52.5 deg
-turn from it 213 iterations against 345 (2026-12-24, docs/benchmarks.md "Neighbour starts").
+the friction force side recomputed only where mu differs. Written from the samples, the
+biped 45 deg turn (N = 100) differed from its point only in the friction angles' branch (by
+2 pi), yet the 52.5 deg turn took 345 iterations from its samples against 213 from its point
+(2026-12-24, bench/findings.md "the neighbour's solver point"). The point's multipliers
+(NeighbourStart.multipliers) are what let a problem restart where it stands: its own problem
+again in 45 iterations against 337.
 """
 
 from __future__ import annotations
