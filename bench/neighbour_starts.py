@@ -108,6 +108,7 @@ def plan_case(name: str, request: PlanRequest, lib: Library, reference: float | 
             "used_neighbour": bool(start.get("used")), "distance": start.get("distance"),
             "steps": len(start.get("steps") or []), "message": start.get("message", ""),
             "written": start.get("written"), "multipliers": start.get("multipliers"),
+            "origin": start.get("origin"), "candidates": start.get("candidates"),
             "note": served.note, "load": os.getloadavg()[0]}
 
 

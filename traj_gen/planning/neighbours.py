@@ -4,14 +4,17 @@ A request is described by what decides its solution (``describe``): its robot, t
 friction model, which must be equal; and its numbers (mu, N, final eps and the task's
 validated parameters: speed, turn angle, horizon...), each compared on its scale. The
 library's index holds every recorded trajectory's description, so the nearest solved
-neighbour is found without opening a file. ``nearest`` returns it with its distance, and
-``steps_towards`` the requests between it and a farther request (each solved and recorded
-on the way, so the library grows along the path).
+neighbour is found without opening a file. ``nearest`` returns it with its distance;
+``across`` the nearest one on the request's other side (the request lies between the two:
+a start from each, side by side, keeps the lower J); and ``steps_towards`` the requests
+between a neighbour and a farther request (each solved and recorded on the way, so the
+library grows along the path).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -39,6 +42,9 @@ class NeighbourRule:
     enter_eps: float = 1e-4
     # Hand the neighbour's multipliers on with its solver point (config/neighbours.yaml)?
     multipliers: bool = False
+    # Also start from the nearest neighbour on the request's other side within this
+    # distance, side by side with the nearest (0: the nearest only).
+    other_side: float = 2.0
 
     @classmethod
     def load(cls, overrides: dict[str, Any] | None = None) -> NeighbourRule:
@@ -51,7 +57,8 @@ class NeighbourRule:
                    reach=float(data.get("reach", 4.0)),
                    scales={str(k): float(v) for k, v in (data.get("scales") or {}).items()},
                    enter_eps=float(data.get("enter_eps", 1e-4)),
-                   multipliers=bool(data.get("multipliers", False)))
+                   multipliers=bool(data.get("multipliers", False)),
+                   other_side=float(data.get("other_side", 2.0)))
         if not 0 < rule.max_distance <= rule.reach:
             raise ValueError(f"neighbours.max_distance: allowed (0, reach = {rule.reach}], "
                              f"got {rule.max_distance}")
@@ -59,6 +66,9 @@ class NeighbourRule:
             raise ValueError("neighbours.scales: allowed >= 0 (0: must be equal)")
         if not rule.enter_eps > 0:
             raise ValueError(f"neighbours.enter_eps: allowed > 0, got {rule.enter_eps}")
+        if not 0 <= rule.other_side <= rule.reach:
+            raise ValueError(f"neighbours.other_side: allowed [0, reach = {rule.reach}], "
+                             f"got {rule.other_side}")
         return rule
 
 
@@ -80,21 +90,28 @@ def describe(request: PlanRequest) -> dict[str, Any]:
 
 def distance(a: dict[str, Any], b: dict[str, Any], rule: NeighbourRule) -> float | None:
     """The distance between two descriptions, or None when they are no neighbours."""
+    offsets = _offsets(a, b, rule)
+    return None if offsets is None else math.sqrt(sum(o * o for o in offsets.values()))
+
+
+def _offsets(a: dict[str, Any], b: dict[str, Any], rule: NeighbourRule
+             ) -> dict[str, float] | None:
+    """(b - a) / scale for every number that differs, or None when they are no neighbours."""
     if any(a.get(k) != b.get(k) for k in _EQUAL) or a.get("kinds") != b.get("kinds"):
         return None
     na, nb = a.get("numbers") or {}, b.get("numbers") or {}
     if set(na) != set(nb):
         return None
-    total = 0.0
+    offsets: dict[str, float] = {}
     for name, va in na.items():
-        diff = abs(va - nb[name])
-        scale = rule.scales.get(name, 0.0)
-        if diff <= 1e-9 * max(1.0, abs(va)):
+        diff = nb[name] - va
+        if abs(diff) <= 1e-9 * max(1.0, abs(va)):
             continue
+        scale = rule.scales.get(name, 0.0)
         if scale <= 0:
             return None
-        total += (diff / scale) ** 2
-    return math.sqrt(total)
+        offsets[name] = diff / scale
+    return offsets
 
 
 @dataclass(frozen=True)
@@ -109,6 +126,35 @@ def nearest(library: Library, request: PlanRequest, rule: NeighbourRule,
             exclude: tuple[str, ...] = ()) -> Neighbour | None:
     """The nearest recorded solution within ``rule.reach`` (of equals, the lower final
     objective), or None. Entries recorded without a description are not considered."""
+    return _nearest_of(library, request, rule.reach, rule, exclude)
+
+
+def across(library: Library, request: PlanRequest, rule: NeighbourRule,
+           neighbour: Neighbour) -> Neighbour | None:
+    """The nearest recorded solution within ``rule.other_side`` that lies on the other side
+    of ``request`` from ``neighbour`` (the request between the two), or None.
+
+    A continuation that shrinks a motion (a 60 deg turn from a 90 deg one) found lower J
+    than one that stretches it (from a 45 deg one) in 3 of 3 biped turns (docs/neighbours.md),
+    so a request between two solutions starts from both."""
+    if rule.other_side <= 0:
+        return None
+    own = describe(request)
+    towards = _offsets(own, neighbour.description, rule) or {}
+    if not towards:
+        return None
+
+    def opposite(desc: dict[str, Any]) -> bool:
+        there = _offsets(own, desc, rule) or {}
+        return sum(v * there.get(k, 0.0) for k, v in towards.items()) < 0
+
+    return _nearest_of(library, request, rule.other_side, rule,
+                       (neighbour.trajectory_id,), opposite)
+
+
+def _nearest_of(library: Library, request: PlanRequest, reach: float, rule: NeighbourRule,
+                exclude: tuple[str, ...] = (),
+                accept: Callable[[dict[str, Any]], bool] | None = None) -> Neighbour | None:
     own = describe(request)
     best: tuple[float, float, str] | None = None
     found: Neighbour | None = None
@@ -120,7 +166,7 @@ def nearest(library: Library, request: PlanRequest, rule: NeighbourRule,
         if not isinstance(desc, dict) or not path.is_file():
             continue
         d = distance(own, desc, rule)
-        if d is None or d > rule.reach:
+        if d is None or d > reach or (accept is not None and not accept(desc)):
             continue
         objective = entry.get("objective")
         key = (d, objective if isinstance(objective, (int, float)) else math.inf, tid)

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from traj_gen.errors import Cancelled, SolveFailed
+from traj_gen.io.library import trajectory_id
 from traj_gen.optimize.backends.base import Backend
 from traj_gen.optimize.checkpoint import (
     Checkpoint,
@@ -68,12 +69,15 @@ class NeighbourStart:
     steps: tuple[str, ...] = ()  # the ids of the steps solved on the way to it, if any
     # Hand its solver point's multipliers on too (where the point fits the problem)?
     multipliers: bool = False
+    # The requests between it and the request, still to be solved on the way (plan).
+    ahead: tuple[PlanRequest, ...] = ()
+    origin: str = ""  # the library solution the steps began at (default: source)
 
     def record(self) -> dict[str, Any]:
         """Where a solve started from, for its trajectory's ``request["start"]``."""
         return {"strategy": "neighbour", "neighbour": self.source,
-                "distance": self.distance, "steps": list(self.steps),
-                "enter_eps": self.enter_eps}
+                "origin": self.origin or self.source, "distance": self.distance,
+                "steps": list(self.steps), "enter_eps": self.enter_eps}
 
 
 @dataclass
@@ -159,7 +163,8 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
          heartbeat: Callable[[Heartbeat], None] | None = None,
          gait: Trajectory | None = None,
          checkpoint: str | Path | None = None,
-         start: NeighbourStart | None = None) -> Trajectory:
+         start: NeighbourStart | None = None,
+         on_step: Callable[[PlanRequest, Trajectory], None] | None = None) -> Trajectory:
     """Plan a trajectory. Raises InvalidRequest, SolveFailed (with every attempt) or Cancelled.
 
     ``progress`` gets every finished stage, ``heartbeat`` every iteration of the running one
@@ -171,7 +176,10 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
 
     ``start``: solve from this solved neighbour instead of the seeds (what happened is in
     ``traj.request["start"]``); SolveFailed when its ladder or the verifier fails (the
-    caller falls back to the seeds: planning.serve).
+    caller falls back to the seeds: planning.serve). Its ``ahead``, the requests between it
+    and ``request``, are each solved from the one before and handed to ``on_step`` (to be
+    recorded) before the next; a step that fails ends them, and the request starts from
+    the last one solved.
 
     ``robot`` skips loading the model again; ``backend`` replaces the one
     ``request.backend`` names (e.g. an instrumented wrapper). Where the time went before
@@ -182,6 +190,11 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
 
     validate_request(request)
     settings = settings or PlannerSettings.load(robot=request.robot, task=request.task)
+    if start is not None and start.ahead:
+        robot = robot if robot is not None else load_robot_model(request.robot)
+        start = _through_steps(start, request, on_step, progress=progress,
+                               should_stop=should_stop, settings=settings, robot=robot,
+                               backend=backend, heartbeat=heartbeat)
     cfg = LadderConfig(**{**settings.ladder.__dict__, "final_eps": request.final_eps})
     t_start = time.monotonic()
     deadline = t_start + request.time_limit if request.time_limit > 0 else None
@@ -309,6 +322,28 @@ def verify(traj: Trajectory, problem: Problem, task: Any, params: Any, request: 
     add_task_checks(report, task.check(traj, params, problem.bw, cfg.final_eps))
     traj.verification = report
     return report
+
+
+def _through_steps(start: NeighbourStart, request: PlanRequest,
+                   on_step: Callable[[PlanRequest, Trajectory], None] | None,
+                   **options: Any) -> NeighbourStart:
+    """The start ``request`` goes on from: ``start`` carried through its ``ahead``, each
+    step solved within what is left of the request's time limit."""
+    deadline = time.monotonic() + request.time_limit if request.time_limit > 0 else None
+    done = list(start.steps)
+    ahead, start = start.ahead, replace(start, ahead=())
+    for step in ahead:
+        left = 0.0 if deadline is None else max(deadline - time.monotonic(), 1e-9)
+        try:
+            solved = plan(replace(step, time_limit=left), start=start, **options)
+        except SolveFailed:
+            break  # the request itself goes on from the last step solved
+        if on_step is not None:
+            on_step(step, solved)
+        done.append(trajectory_id(step.to_dict()))
+        start = replace(start, trajectory=solved, source=done[-1], steps=tuple(done),
+                        origin=start.origin or start.source)
+    return start
 
 
 def _from_neighbour(start: NeighbourStart, request: PlanRequest, problem: Problem, task: Any,

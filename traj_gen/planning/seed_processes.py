@@ -20,6 +20,13 @@ between two Ipopt iterations; one iteration can take minutes). As in turn, the s
 at a seed that ran out of time, and at one whose solver process died (a crash, the OOM
 killer): SolveFailed says how it died.
 
+Neighbour starts side by side (``starts``): one job per start, from the request's first seed
+only, and the answer is the lowest final J of those whose ladder succeeds and whose
+trajectory passes verification, once every start is decided (or the time limit ends the
+rest); ``traj.request["start"]["candidates"]`` lists each start and how it ended. A start
+with steps ahead solves them in its job, and each solved step reaches ``on_step`` (the
+caller records it) as it comes.
+
 Where there is nothing to gain from a child process the seeds are solved here, in turn
 (``ProcessSettings.mode``): one seed without a time limit and without a stop (an
 experiment's seed), or this process may not start children (a Dask worker is a daemonic
@@ -37,7 +44,7 @@ import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
@@ -51,6 +58,7 @@ from traj_gen.trajectory import StageStats, Trajectory
 POLL_S = 0.2  # how often the stop and the time limit are looked at while children solve
 DEADLINE_GRACE_S = 0.5  # after the time limit, the children's own answer is waited for this
 CHILD_MODES = ("auto", "always", "never")
+_ENDS_ALL = ("cancelled", "invalid", "error")  # an outcome that ends every job
 
 
 @dataclass(frozen=True)
@@ -93,9 +101,10 @@ class ProcessSettings:
             else os.cpu_count() or 1
         return max(1, min(self.seed_workers or cores, n_seeds))
 
-    def mode(self, request: PlanRequest, stoppable: bool) -> tuple[bool, str]:
-        """(solve in child processes?, why)."""
-        n = len(request.seeds[: request.max_seed_attempts])
+    def mode(self, request: PlanRequest, stoppable: bool, n: int | None = None
+             ) -> tuple[bool, str]:
+        """(solve ``n`` jobs in child processes?, why); ``n``: default the seeds to try."""
+        n = len(request.seeds[: request.max_seed_attempts]) if n is None else n
         if self.solver_process == "never":
             return False, "processes.solver_process is 'never'"
         if mp.current_process().daemon:
@@ -104,7 +113,7 @@ class ProcessSettings:
         if self.solver_process == "always":
             return True, "processes.solver_process is 'always'"
         reasons = [why for why, holds in (
-            (f"{n} seeds", n > 1 and self.workers(n) > 1),
+            (f"{n} seeds or starts", n > 1 and self.workers(n) > 1),
             ("a time limit", request.time_limit > 0), ("a stop to honour", stoppable)) if holds]
         if not reasons:
             return False, "one seed at a time, no time limit and no stop: nothing to gain"
@@ -138,21 +147,28 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
                 should_stop: Callable[[], bool] | None = None, *, settings: Any = None,
                 heartbeat: Callable[[Any], None] | None = None,
                 gait: Trajectory | None = None, checkpoint: str | Path | None = None,
-                processes: ProcessSettings | None = None, **plan_options: Any) -> Trajectory:
+                processes: ProcessSettings | None = None, starts: list[Any] | None = None,
+                on_step: Callable[[PlanRequest, Trajectory], None] | None = None,
+                **plan_options: Any) -> Trajectory:
     """``plan(request, ...)``'s answer (module docstring): the same arguments, the same
-    errors. ``processes``: default config/solver.yaml's. ``plan_options``: more of plan's
+    errors. ``processes``: default config/solver.yaml's. ``starts``: NeighbourStarts to solve
+    side by side instead of the seeds, keeping the lowest J. ``plan_options``: more of plan's
     keyword arguments, handed to every seed's plan as they are (picklable: a solver process
     gets a copy)."""
     request.validate()  # before it is split: no seed to try is a bad request, not a failure
     processes = processes or ProcessSettings.load()
-    seeds = list(request.seeds[: request.max_seed_attempts])
-    in_children, why = processes.mode(request, should_stop is not None)
-    workers = processes.workers(len(seeds)) if in_children else 1
-    jobs = [_Job(k, replace(request, seeds=[s], max_seed_attempts=1),
-                 seed_checkpoint(checkpoint, s, len(seeds))) for k, s in enumerate(seeds)]
+    if starts:
+        one = replace(request, seeds=request.seeds[:1], max_seed_attempts=1)
+        jobs = [_Job(k, one, None, {"start": st}) for k, st in enumerate(starts)]
+    else:
+        seeds = list(request.seeds[: request.max_seed_attempts])
+        jobs = [_Job(k, replace(request, seeds=[s], max_seed_attempts=1),
+                     seed_checkpoint(checkpoint, s, len(seeds))) for k, s in enumerate(seeds)]
+    in_children, why = processes.mode(request, should_stop is not None, len(jobs))
+    workers = processes.workers(len(jobs)) if in_children else 1
     t0 = time.monotonic()
     deadline = t0 + request.time_limit if request.time_limit > 0 else None
-    turn = _Turn(jobs, progress, heartbeat)
+    turn = _Turn(jobs, progress, heartbeat, lowest=bool(starts), on_step=on_step)
     if in_children:
         _run_children(turn, workers, should_stop, deadline,
                       dict(plan_options, settings=settings, gait=gait))
@@ -169,6 +185,7 @@ class _Job:
     index: int
     request: PlanRequest
     checkpoint: Path | None
+    options: dict[str, Any] = field(default_factory=dict)  # its own plan options (a start)
     outcome: Outcome | None = None
 
     @property
@@ -177,11 +194,15 @@ class _Job:
 
 
 class _Turn:
-    """The seeds in order; the one whose turn it is gets its stages to the caller live."""
+    """The seeds in order; the one whose turn it is gets its stages to the caller live.
+    ``lowest``: the answer is the lowest J of all the jobs (neighbour starts), not the first
+    that succeeds."""
 
     def __init__(self, jobs: list[_Job], progress: Callable[[StageStats], None] | None,
-                 heartbeat: Callable[[Any], None] | None) -> None:
+                 heartbeat: Callable[[Any], None] | None, lowest: bool = False,
+                 on_step: Callable[[PlanRequest, Trajectory], None] | None = None) -> None:
         self.jobs, self.progress, self.heartbeat = jobs, progress, heartbeat
+        self.lowest, self.on_step = lowest, on_step
         self.at = 0  # index of the seed whose outcome decides next
         self.kept: dict[int, list[StageStats]] = {j.index: [] for j in jobs}
         self.seen: dict[int, list[StageStats]] = {j.index: [] for j in jobs}
@@ -199,6 +220,10 @@ class _Turn:
         if job.index == self.at and self.heartbeat is not None:
             self.heartbeat(beat)
 
+    def step(self, _job: _Job, solved: tuple[PlanRequest, Trajectory]) -> None:
+        if self.on_step is not None:
+            self.on_step(*solved)
+
     def _tell(self, stage: StageStats) -> None:
         if self.progress is not None:
             self.progress(stage)
@@ -207,11 +232,15 @@ class _Turn:
         """Move past every decided failure; True once the answer is known: a success, an
         error to raise, a seed that ran out of time (as plan, the search ends there), or
         every seed failed."""
+        if self.lowest and any(j.outcome is not None and j.outcome.kind in _ENDS_ALL
+                               for j in self.jobs):
+            return True
         while self.at < len(self.jobs):
             job = self.jobs[self.at]
             if job.outcome is None:
                 return False
-            if job.outcome.kind != "failed" or _ran_out_of_time(job.outcome):
+            if not self.lowest and (job.outcome.kind != "failed"
+                                    or _ran_out_of_time(job.outcome)):
                 return True
             self.at += 1
             if self.at < len(self.jobs):
@@ -223,6 +252,10 @@ class _Turn:
     def answer(self, t0: float) -> Trajectory:
         """The decided seed's trajectory, or the error: SolveFailed with the attempts of
         every seed up to the decided one, in order."""
+        if self.lowest:
+            best = self._lowest()
+            if best is not None:
+                return best
         out_of_time = False
         attempts: list[Any] = []
         timings: dict[str, float] = {}
@@ -243,6 +276,8 @@ class _Turn:
             if out.kind == "died":
                 attempts.append(_attempt(job.seed, self.seen[job.index],
                                          f"seed {job.seed}: {out.message}"))
+                if self.lowest:
+                    continue
                 break  # as a crash in this process would: no seed after it
             message, tried, took, problem_size = out.value
             attempts += tried or [_attempt(job.seed, [], f"seed {job.seed}: {message}")]
@@ -251,12 +286,37 @@ class _Turn:
             size = size or dict(problem_size or {})
             if _ran_out_of_time(out):
                 out_of_time = True
-                break
+                if not self.lowest:
+                    break
         tried = ", ".join(a.message for a in attempts) or "no seed tried"
         text = f"no seed succeeded ({len(attempts)} tried): {tried}"
         if out_of_time:
             text = f"time_limit reached after {time.monotonic() - t0:.1f} s: {text}"
         raise SolveFailed(text, attempts, timings=timings, problem_size=size)
+
+    def _lowest(self) -> Trajectory | None:
+        """The lowest-J trajectory of the neighbour starts, recording every start's end."""
+        done = [j for j in self.jobs if j.outcome is not None and j.outcome.kind == "trajectory"]
+        if not done:
+            return None
+        best = min(done, key=lambda j: float(j.outcome.value.stages[-1].objective))
+        candidates = []
+        for job in self.jobs:
+            start, out = job.options["start"], job.outcome
+            entry = {"neighbour": start.source,
+                     "distance": start.distance * (len(start.ahead) + 1),
+                     "steps_ahead": len(start.ahead)}
+            if out is not None and out.kind == "trajectory":
+                traj = out.value
+                entry.update(J=float(traj.stages[-1].objective),
+                             iterations=sum(int(s.iterations) for s in traj.stages),
+                             wall_time_s=(traj.request.get("start") or {}).get("wall_time_s"))
+            else:
+                entry["message"] = _ended(out)
+            candidates.append(entry)
+        traj = best.outcome.value
+        traj.request["start"] = {**(traj.request.get("start") or {}), "candidates": candidates}
+        return traj
 
     def running(self, job: _Job) -> Any:
         """The heartbeat of the stage ``job`` is in, or None (none yet; between stages)."""
@@ -302,13 +362,24 @@ def _run_here(turn: _Turn, should_stop: Callable[[], bool] | None, deadline: flo
                         should_stop=should_stop, robot=robot,
                         heartbeat=None if turn.heartbeat is None
                         else lambda h, job=job: turn.beat(job, h),
-                        checkpoint=job.checkpoint, **options)
+                        checkpoint=job.checkpoint,
+                        on_step=lambda r, t, job=job: turn.step(job, (r, t)),
+                        **options, **job.options)
             job.outcome = Outcome("trajectory", traj)
         except SolveFailed as exc:
             job.outcome = Outcome("failed", (str(exc), exc.attempts, exc.timings,
                                              exc.problem_size))
         if turn.settle():
             return
+
+
+def _ended(outcome: Outcome | None) -> str:
+    if outcome is None:
+        return "ended at the time limit before it answered"
+    if outcome.kind == "failed":
+        return str(outcome.value[0] or (outcome.value[1][0].message if outcome.value[1]
+                                        else "failed"))
+    return outcome.message or str(outcome.value or outcome.kind)
 
 
 def _ran_out_of_time(outcome: Outcome) -> bool:
@@ -326,13 +397,14 @@ def _run_children(turn: _Turn, workers: int, should_stop: Callable[[], bool] | N
             while pending and len(children) < workers:
                 job = pending.pop(0)
                 children[job.index] = SolverChild(
-                    job.request, options, checkpoint=job.checkpoint, deadline=deadline,
+                    job.request, {**options, **job.options}, checkpoint=job.checkpoint,
+                    deadline=deadline,
                     heartbeats=turn.heartbeat is not None)
             wait([w for c in children.values() for w in c.waitables], timeout=POLL_S)
             for index, child in list(children.items()):
                 job = turn.jobs[index]
                 for kind, value in child.messages():
-                    (turn.stage if kind == "stage" else turn.beat)(job, value)
+                    {"stage": turn.stage, "beat": turn.beat, "step": turn.step}[kind](job, value)
                 if child.outcome is not None:
                     job.outcome = children.pop(index).outcome
             if turn.settle():

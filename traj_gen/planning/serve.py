@@ -7,9 +7,10 @@ experiment (local or on the Dask grid). In order:
 2. resolve its prerequisites (the steady-state gait of a turn): from the library, else
    solved here with the same progress, stop and time limit, and recorded into the library;
 3. look the request itself up in the library by its trajectory id (``use_library``);
-4. choose its start (``seeding``): the nearest solved neighbour in the library
-   (planning/neighbours.py; a far one is approached in steps, each solved and recorded),
-   else the request's random seeds;
+4. choose its start (``seeding``): the nearest solved neighbour in the library, and the
+   nearest on the request's other side where there is one (planning/neighbours.py; the
+   two solved side by side, the lower J kept; a far one is approached in steps, each
+   solved and recorded), else the request's random seeds;
 5. solve it with ``plan``, its seeds side by side in solver processes
    (``seed_processes.solve_seeds``), each going on from its stage checkpoint when one holds
    this problem (the library's, or the caller's ``checkpoint``); a neighbour start that
@@ -95,10 +96,11 @@ def serve(request: PlanRequest, library: Library | None = None, *,
             progress(stage, solving["label"])
 
     def solve(req: PlanRequest, checkpoint: str | Path | None = None,
-              start: NeighbourStart | None = None, seeds_after_start: bool = True
+              starts: list[NeighbourStart] | None = None, seeds_after_start: bool = True
               ) -> Trajectory:
-        """From ``start`` where given, then (if it fails and ``seeds_after_start``) from
-        the request's seeds, the trajectory saying why (``request["start"]``)."""
+        """From ``starts`` where given (side by side, the lowest J), then (if every one
+        fails and ``seeds_after_start``) from the request's seeds, the trajectory saying
+        why (``request["start"]``)."""
         settings = None if not solver_overrides else \
             PlannerSettings.load(solver_overrides, robot=req.robot, task=req.task)
 
@@ -108,17 +110,23 @@ def serve(request: PlanRequest, library: Library | None = None, *,
                                heartbeat=heartbeat, gait=gait if req is request else None,
                                processes=processes, **kw)
 
-        if start is None:
+        if not starts:
             return run(req, checkpoint=checkpoint)
         try:
-            return run(replace(req, seeds=req.seeds[:1], max_seed_attempts=1), start=start)
+            return run(req, starts=starts, on_step=record_step)
         except SolveFailed as exc:
             if not seeds_after_start:
                 raise
             failed = str(exc)
         traj = run(req, checkpoint=checkpoint)
-        traj.request["start"] = {**start.record(), "used": False, "message": failed}
+        traj.request["start"] = {**starts[0].record(), "used": False, "message": failed,
+                                 "tried": [st.source for st in starts]}
         return traj
+
+    def record_step(step: PlanRequest, solved: Trajectory) -> None:
+        prerequisites.record(library, solved, step, namespace=namespace)
+        log(f"{request.task}: a step towards the request solved and recorded "
+            f"({trajectory_id(step.to_dict())})")
 
     def solve_prerequisite(pre: PlanRequest) -> Trajectory:
         solving["label"] = prerequisites.solve_label(pre)
@@ -166,22 +174,25 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     if checkpoint is None and library is not None and use_library:
         checkpoint = library.checkpoint_path(request.task, tid)
     after = f" ({note})" if pres else ""  # the prerequisite stays recorded for next time
-    start = None
+    starts: list[NeighbourStart] = []
     if seeding != "random" and library is not None:
         rule = neighbour_rule or NeighbourRule.load()
-        start, said = _approach(request, library, rule, solve, solving, namespace, log)
-        if start is None and seeding == "neighbour":
+        starts, said = _starts(request, library, rule)
+        if not starts and seeding == "neighbour":
             raise SolveFailed(f"seeding 'neighbour': {said}")
-        note = "; ".join(filter(None, [note, said if start else f"{said}: random seeds"]))
-    if seeding == "neighbour" and start is None:
+        if not starts:
+            note = "; ".join(filter(None, [note, f"{said}: random seeds"]))
+    if seeding == "neighbour" and not starts:
         raise SolveFailed("seeding 'neighbour': no library to look in")
     try:
-        traj = solve(request, checkpoint, start, seeding != "neighbour")
+        traj = solve(request, checkpoint, starts, seeding != "neighbour")
     except Cancelled as exc:
         raise Cancelled(f"{exc}{after}") from exc
     except SolveFailed as exc:
         raise SolveFailed(f"{exc}{after}", exc.attempts, exc.timings,
                           exc.problem_size) from exc
+    if starts:
+        note = "; ".join(filter(None, [note, _started_from(traj.request.get("start") or {})]))
     wall = time.monotonic() - started
     traj.request = {**traj.request, "wall_time": wall, "iterations_all_seeds": iterations["n"]}
     resumed = (traj.request.get("checkpoint") or {}).get("resumed_after_stage")
@@ -198,46 +209,55 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     return Served(traj, tid, path, False, note, stamp, records)
 
 
-def _approach(request: PlanRequest, library: Library, rule: NeighbourRule,
-              solve: Callable[..., Trajectory], solving: dict[str, str], namespace: str,
-              log: Callable[[str], None]) -> tuple[NeighbourStart | None, str]:
-    """The start from the nearest solved neighbour, reached in steps when it is farther than
-    ``rule.max_distance`` (each step solved from the one before and recorded); (None, why)
-    when there is none. A step that fails ends the steps: the request starts from the last
-    one solved."""
+def _starts(request: PlanRequest, library: Library, rule: NeighbourRule
+            ) -> tuple[list[NeighbourStart], str]:
+    """The starts of ``request``: the nearest solved neighbour, and the nearest on the
+    request's other side (neighbours.across), each with the steps ahead of it when it is
+    farther than ``rule.max_distance``; ([], why) when there is none."""
     found = neighbours.nearest(library, request, rule)
     if found is None:
-        return None, f"no solved neighbour within distance {rule.reach:g}"
-    steps = neighbours.steps_towards(request, found, rule)
-    if not steps:
-        return None, (f"the nearest neighbour {found.trajectory_id} (distance "
-                      f"{found.distance:.2f}) differs in a parameter no step can change")
-    try:
-        traj, _info = read_trajectory_with_info(found.path)
-    except McapReadError as exc:
-        return None, f"the nearest neighbour's file is unreadable ({exc})"
-    traj.point = library.point_of(found.path)
-    start = NeighbourStart(traj, found.trajectory_id, found.distance / len(steps),
-                           rule.enter_eps, multipliers=rule.multipliers)
-    done: list[str] = []
-    label = solving["label"]
-    for k, step in enumerate(steps[:-1], 1):
-        solving["label"] = f"{request.task} step {k} of {len(steps) - 1} towards the request"
+        return [], f"no solved neighbour within distance {rule.reach:g}"
+    other = neighbours.across(library, request, rule, found)
+    starts: list[NeighbourStart] = []
+    why = ""
+    for neighbour in [found] + ([other] if other is not None else []):
+        steps = neighbours.steps_towards(request, neighbour, rule)
+        if not steps:
+            why = why or (f"the nearest neighbour {neighbour.trajectory_id} (distance "
+                          f"{neighbour.distance:.2f}) differs in a parameter no step can "
+                          "change")
+            continue
         try:
-            solved = solve(step, None, start, False)
-        except SolveFailed as exc:
-            log(f"{solving['label']} failed, starting from the last one solved: {exc}")
-            break
-        finally:
-            solving["label"] = label
-        tid = trajectory_id(step.to_dict())
-        prerequisites.record(library, solved, step, namespace=namespace)
-        done.append(tid)
-        start = NeighbourStart(solved, tid, start.distance, rule.enter_eps, tuple(done),
-                               rule.multipliers)
-    said = (f"started from the solved neighbour {found.trajectory_id} at distance "
-            f"{found.distance:.2f}" + (f", through {len(done)} recorded step(s)" if done else ""))
-    return start, said
+            traj, _info = read_trajectory_with_info(neighbour.path)
+        except McapReadError as exc:
+            why = why or f"the nearest neighbour's file is unreadable ({exc})"
+            continue
+        traj.point = library.point_of(neighbour.path)
+        starts.append(NeighbourStart(traj, neighbour.trajectory_id,
+                                     neighbour.distance / len(steps), rule.enter_eps,
+                                     multipliers=rule.multipliers, ahead=tuple(steps[:-1])))
+    return starts, why
+
+
+def _started_from(start: dict[str, Any]) -> str:
+    """Where a neighbour-started trajectory came from, for ``Served.note``."""
+    if not start.get("used"):
+        return f"the neighbour start failed ({start.get('message', '')}): random seeds"
+    origin = start.get("origin", start.get("neighbour"))
+    candidates = start.get("candidates") or []
+    chosen = next((c for c in candidates if c["neighbour"] == origin), None)
+    text = f"started from the solved neighbour {origin}"
+    if chosen is not None:
+        text += f" at distance {chosen['distance']:.2f}"
+    if start.get("steps"):
+        text += f", through {len(start['steps'])} recorded step(s)"
+    others = [c for c in candidates if c is not chosen]
+    if others:
+        ends = [f"J {c['J']:.4g}" if c.get("J") is not None else "failed" for c in others]
+        text += "; side by side with " + ", ".join(
+            f"{c['neighbour']} ({end})" for c, end in zip(others, ends, strict=True)
+        ) + ": the lower J kept"
+    return text
 
 
 def _time_left(request: PlanRequest, deadline: float | None) -> PlanRequest:

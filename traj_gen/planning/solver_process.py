@@ -9,8 +9,10 @@ says how the solver process died, and goes on serving.
 The child is started with the "spawn" method (never "fork": the ROS node has threads, and a
 forked copy of their locks can hang). It sends back over a pipe every finished stage, every
 heartbeat (one a second when the caller wants none: where the solve is), and at the end its
-outcome: the Trajectory, or what plan raised. The stage checkpoint is written by the child
-after every solved stage, so a stopped or killed child loses at most the stage it was in.
+outcome: the Trajectory, or what plan raised. A solve through steps towards a far request
+sends each step's trajectory as it is solved, for the caller to record. The stage
+checkpoint is written by the child after every solved stage, so a stopped or killed child
+loses at most the stage it was in.
 """
 
 from __future__ import annotations
@@ -83,7 +85,8 @@ class SolverChild:
 
     def messages(self) -> list[tuple[str, Any]]:
         """What the child sent since the last call ("stage", StageStats) / ("beat",
-        Heartbeat), without blocking; sets ``outcome`` once the child is done."""
+        Heartbeat) / ("step", (PlanRequest, Trajectory)), without blocking; sets ``outcome``
+        once the child is done."""
         got: list[tuple[str, Any]] = []
         while self.outcome is None:
             try:
@@ -98,7 +101,7 @@ class SolverChild:
             except Exception as exc:  # a message cut off by the child's death
                 self._died(f"; its last message was unreadable ({exc})")
                 break
-            if kind in ("stage", "beat"):
+            if kind in ("stage", "beat", "step"):
                 got.append((kind, value))
             else:
                 self.outcome = Outcome(kind, value)
@@ -180,7 +183,7 @@ def _child_main(conn: Connection, request: PlanRequest, options: dict[str, Any],
     report = _Reporter(send, heartbeats)
     try:
         traj = plan(request, progress=report.stage, heartbeat=report.beat,
-                    checkpoint=checkpoint, **options)
+                    checkpoint=checkpoint, on_step=report.step, **options)
         report.flush()
         send("trajectory", traj)
     except SolveFailed as exc:
@@ -220,6 +223,10 @@ class _Reporter:
                 or now - self.last_beat[1] >= BEAT_EVERY_S:
             self.last_beat = (beat.stage, now)
             self.send("beat", beat)
+
+    def step(self, step: PlanRequest, solved: Any) -> None:
+        self.flush()
+        self.send("step", (step, solved))
 
     def flush(self) -> None:
         if self.held is not None:
