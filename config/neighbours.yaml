@@ -9,6 +9,12 @@
 # in the library (so the library grows along the path).
 max_distance: 1.0
 reach: 4.0
+# A request between two solutions starts from both, side by side (one solver process each),
+# and the lower J that verifies is returned: the nearest, and the nearest on the request's
+# other side within this distance (0: the nearest only). Shrinking a motion did better than
+# stretching it (2026-12-24, biped turns 2 m/s N = 100: 45 deg from 60 deg J 67.28, from
+# 30 deg 92.70; 60 deg from 90 deg 66.67, from 45 deg 111.22). docs/neighbours.md.
+other_side: 2.0
 scales:
   mu: 0.5                 # the friction coefficient
   nodes: 50               # N: a neighbour of another N is interpolated in time

@@ -20,7 +20,7 @@ from traj_gen.planning import neighbours
 from traj_gen.planning.neighbours import Neighbour, NeighbourRule
 from traj_gen.request import PlanRequest
 
-RULE = NeighbourRule(max_distance=1.0, reach=4.0,
+RULE = NeighbourRule(max_distance=1.0, reach=4.0, other_side=2.0,
                      scales={"mu": 0.5, "nodes": 50, "speed": 0.5, "turn_deg": 15.0})
 
 
@@ -50,6 +50,25 @@ def test_nearest_takes_the_closest_recorded_problem_within_reach(tmp_path):
     assert found.trajectory_id == "a" * 16 and found.distance == pytest.approx(0.2)
     assert neighbours.nearest(lib, _hop(mu=0.4), RULE, exclude=("a" * 16, "b" * 16)) is None
     assert neighbours.nearest(lib, _hop(mu=0.4, friction="pyramid"), RULE) is None
+
+
+def test_the_neighbour_across_is_the_nearest_on_the_requests_other_side(tmp_path):
+    lib = Library(tmp_path)
+    for tid, mu in (("a" * 16, 0.5), ("b" * 16, 0.55), ("c" * 16, 0.2), ("d" * 16, 1.9)):
+        (tmp_path / f"monopod-hop_{tid}.mcap").write_bytes(b"")
+        lib.add(tid, tmp_path / f"monopod-hop_{tid}.mcap",
+                {"problem": neighbours.describe(_hop(mu=mu)), "objective": 1.0})
+    request = _hop(mu=0.4)
+    found = neighbours.nearest(lib, request, RULE)
+    assert found.trajectory_id == "a" * 16
+    # b is nearer than c but on a's side of the request; d is beyond other_side (2 * 0.5)
+    across = neighbours.across(lib, request, RULE, found)
+    assert across.trajectory_id == "c" * 16 and across.distance == pytest.approx(0.4)
+    assert neighbours.across(lib, request, replace(RULE, other_side=0.0), found) is None
+    assert neighbours.across(lib, _hop(mu=0.1), RULE, neighbours.nearest(
+        lib, _hop(mu=0.1), RULE)) is None  # every solution is on one side
+    with pytest.raises(ValueError, match="other_side"):
+        NeighbourRule.load({"other_side": 9.0})
 
 
 def test_a_far_neighbour_is_reached_in_equal_steps_ending_at_the_request():
@@ -106,6 +125,24 @@ def test_a_request_beside_a_solved_one_starts_from_it_and_verifies(library_with_
     again = serve(_hop(mu=0.4, seeds=[1]), lib, seeding="random", log=lambda _text: None)
     assert "start" not in again.trajectory.request
     assert len(again.trajectory.stages) > 1
+
+
+def test_a_request_between_two_solved_ones_starts_from_both_and_keeps_the_lower_j(
+        library_with_a_hop):
+    from traj_gen.planning.serve import serve
+
+    lib, first = library_with_a_hop  # mu 0.2, and mu 0.4 from the test before
+    served = serve(_hop(mu=0.32), lib, log=lambda _text: None)
+    traj = served.trajectory
+    start = traj.request["start"]
+    candidates = start["candidates"]
+    assert start["used"] and len(candidates) == 2
+    assert {c["neighbour"] for c in candidates} >= {first.trajectory_id}
+    assert [c["distance"] for c in candidates] == pytest.approx([0.16, 0.24])
+    solved = [c["J"] for c in candidates if c.get("J") is not None]
+    assert solved and traj.stages[-1].objective == pytest.approx(min(solved))
+    assert start["neighbour"] == min(candidates, key=lambda c: c.get("J", np.inf))["neighbour"]
+    assert traj.verification["passed"] and "the lower J kept" in served.note
 
 
 def test_a_far_request_is_reached_in_recorded_steps(library_with_a_hop):
