@@ -15,6 +15,9 @@ reach: 4.0
 # stretching it (2026-12-24, biped turns 2 m/s N = 100: 45 deg from 60 deg J 67.28, from
 # 30 deg 92.70; 60 deg from 90 deg 66.67, from 45 deg 111.22). docs/neighbours.md.
 other_side: 2.0
+# Of the two starts, the answer kept: "first", the first that verifies (the other is
+# ended then), or "lowest", the lower J once both have answered.
+keep: first
 scales:
   mu: 0.5                 # the friction coefficient
   nodes: 50               # N: a neighbour of another N is interpolated in time

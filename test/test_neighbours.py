@@ -143,6 +143,13 @@ def test_a_request_between_two_solved_ones_starts_from_both_and_keeps_the_lower_
     assert solved and traj.stages[-1].objective == pytest.approx(min(solved))
     assert start["neighbour"] == min(candidates, key=lambda c: c.get("J", np.inf))["neighbour"]
     assert traj.verification["passed"] and "the lower J kept" in served.note
+    # keep: first, the starts in turn in this process: the first answer ends the search
+    first = serve(_hop(mu=0.28), lib, log=lambda _text: None,
+                  neighbour_rule=replace(RULE, keep="first"),
+                  solver_overrides={"processes": {"solver_process": "never"}}).trajectory
+    ends = first.request["start"]["candidates"]
+    assert len(ends) == 2 and ends[0].get("J") == pytest.approx(first.stages[-1].objective)
+    assert "answered first" in ends[1]["message"] and first.verification["passed"]
 
 
 def test_a_far_request_is_reached_in_recorded_steps(library_with_a_hop):

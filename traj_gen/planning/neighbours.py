@@ -22,6 +22,7 @@ from typing import Any
 from traj_gen.io.library import Library, is_id
 from traj_gen.optimize.settings import load_yaml
 from traj_gen.planning.keys import keyed_params
+from traj_gen.planning.seed_processes import KEEPS
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import get_task
 
@@ -45,6 +46,8 @@ class NeighbourRule:
     # Also start from the nearest neighbour on the request's other side within this
     # distance, side by side with the nearest (0: the nearest only).
     other_side: float = 2.0
+    # Of the starts side by side: the lowest J ("lowest") or the first answer ("first").
+    keep: str = "lowest"
 
     @classmethod
     def load(cls, overrides: dict[str, Any] | None = None) -> NeighbourRule:
@@ -58,7 +61,8 @@ class NeighbourRule:
                    scales={str(k): float(v) for k, v in (data.get("scales") or {}).items()},
                    enter_eps=float(data.get("enter_eps", 1e-4)),
                    multipliers=bool(data.get("multipliers", False)),
-                   other_side=float(data.get("other_side", 2.0)))
+                   other_side=float(data.get("other_side", 2.0)),
+                   keep=str(data.get("keep", "lowest")))
         if not 0 < rule.max_distance <= rule.reach:
             raise ValueError(f"neighbours.max_distance: allowed (0, reach = {rule.reach}], "
                              f"got {rule.max_distance}")
@@ -66,6 +70,8 @@ class NeighbourRule:
             raise ValueError("neighbours.scales: allowed >= 0 (0: must be equal)")
         if not rule.enter_eps > 0:
             raise ValueError(f"neighbours.enter_eps: allowed > 0, got {rule.enter_eps}")
+        if rule.keep not in KEEPS:
+            raise ValueError(f"neighbours.keep: allowed {list(KEEPS)}, got {rule.keep!r}")
         if not 0 <= rule.other_side <= rule.reach:
             raise ValueError(f"neighbours.other_side: allowed [0, reach = {rule.reach}], "
                              f"got {rule.other_side}")

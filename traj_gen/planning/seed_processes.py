@@ -21,11 +21,12 @@ at a seed that ran out of time, and at one whose solver process died (a crash, t
 killer): SolveFailed says how it died.
 
 Neighbour starts side by side (``starts``): one job per start, from the request's first seed
-only, and the answer is the lowest final J of those whose ladder succeeds and whose
-trajectory passes verification, once every start is decided (or the time limit ends the
-rest); ``traj.request["start"]["candidates"]`` lists each start and how it ended. A start
-with steps ahead solves them in its job, and each solved step reaches ``on_step`` (the
-caller records it) as it comes.
+only. ``keep="lowest"``: the answer is the lowest final J of those whose ladder succeeds
+and whose trajectory passes verification, once every start is decided (or the time limit
+ends the rest); ``keep="first"``: the first such answer, the other starts ended then.
+``traj.request["start"]["candidates"]`` lists each start and how it ended. A start with
+steps ahead solves them in its job, and each solved step reaches ``on_step`` (the caller
+records it) as it comes.
 
 Where there is nothing to gain from a child process the seeds are solved here, in turn
 (``ProcessSettings.mode``): one seed without a time limit and without a stop (an
@@ -59,6 +60,7 @@ POLL_S = 0.2  # how often the stop and the time limit are looked at while childr
 DEADLINE_GRACE_S = 0.5  # after the time limit, the children's own answer is waited for this
 CHILD_MODES = ("auto", "always", "never")
 _ENDS_ALL = ("cancelled", "invalid", "error")  # an outcome that ends every job
+KEEPS = ("lowest", "first")  # which of the neighbour starts' answers is returned
 
 
 @dataclass(frozen=True)
@@ -148,14 +150,18 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
                 heartbeat: Callable[[Any], None] | None = None,
                 gait: Trajectory | None = None, checkpoint: str | Path | None = None,
                 processes: ProcessSettings | None = None, starts: list[Any] | None = None,
+                keep: str = "lowest",
                 on_step: Callable[[PlanRequest, Trajectory], None] | None = None,
                 **plan_options: Any) -> Trajectory:
     """``plan(request, ...)``'s answer (module docstring): the same arguments, the same
     errors. ``processes``: default config/solver.yaml's. ``starts``: NeighbourStarts to solve
-    side by side instead of the seeds, keeping the lowest J. ``plan_options``: more of plan's
+    side by side instead of the seeds, keeping the lowest J or the first answer (``keep``:
+    KEEPS). ``plan_options``: more of plan's
     keyword arguments, handed to every seed's plan as they are (picklable: a solver process
     gets a copy)."""
     request.validate()  # before it is split: no seed to try is a bad request, not a failure
+    if keep not in KEEPS:
+        raise ValueError(f"keep: allowed {list(KEEPS)}, got {keep!r}")
     processes = processes or ProcessSettings.load()
     if starts:
         one = replace(request, seeds=request.seeds[:1], max_seed_attempts=1)
@@ -168,7 +174,8 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
     workers = processes.workers(len(jobs)) if in_children else 1
     t0 = time.monotonic()
     deadline = t0 + request.time_limit if request.time_limit > 0 else None
-    turn = _Turn(jobs, progress, heartbeat, lowest=bool(starts), on_step=on_step)
+    turn = _Turn(jobs, progress, heartbeat, keep=keep if starts else None,
+                 on_step=on_step)
     if in_children:
         _run_children(turn, workers, should_stop, deadline,
                       dict(plan_options, settings=settings, gait=gait))
@@ -195,14 +202,15 @@ class _Job:
 
 class _Turn:
     """The seeds in order; the one whose turn it is gets its stages to the caller live.
-    ``lowest``: the answer is the lowest J of all the jobs (neighbour starts), not the first
-    that succeeds."""
+    ``keep`` (neighbour starts, not seeds): the answer is the lowest J of all the jobs
+    ("lowest") or the first that answers ("first"), not the first in order that succeeds."""
 
     def __init__(self, jobs: list[_Job], progress: Callable[[StageStats], None] | None,
-                 heartbeat: Callable[[Any], None] | None, lowest: bool = False,
+                 heartbeat: Callable[[Any], None] | None, keep: str | None = None,
                  on_step: Callable[[PlanRequest, Trajectory], None] | None = None) -> None:
         self.jobs, self.progress, self.heartbeat = jobs, progress, heartbeat
-        self.lowest, self.on_step = lowest, on_step
+        self.keep, self.on_step = keep, on_step
+        self.lowest = keep is not None  # an answer from every job, not the first in order
         self.at = 0  # index of the seed whose outcome decides next
         self.kept: dict[int, list[StageStats]] = {j.index: [] for j in jobs}
         self.seen: dict[int, list[StageStats]] = {j.index: [] for j in jobs}
@@ -232,7 +240,8 @@ class _Turn:
         """Move past every decided failure; True once the answer is known: a success, an
         error to raise, a seed that ran out of time (as plan, the search ends there), or
         every seed failed."""
-        if self.lowest and any(j.outcome is not None and j.outcome.kind in _ENDS_ALL
+        ends = ("trajectory", *_ENDS_ALL) if self.keep == "first" else _ENDS_ALL
+        if self.lowest and any(j.outcome is not None and j.outcome.kind in ends
                                for j in self.jobs):
             return True
         while self.at < len(self.jobs):
@@ -374,8 +383,8 @@ def _run_here(turn: _Turn, should_stop: Callable[[], bool] | None, deadline: flo
 
 
 def _ended(outcome: Outcome | None) -> str:
-    if outcome is None:
-        return "ended at the time limit before it answered"
+    if outcome is None or outcome.kind == "stopped":  # the answer came from another job
+        return "not finished: another start answered first"
     if outcome.kind == "failed":
         return str(outcome.value[0] or (outcome.value[1][0].message if outcome.value[1]
                                         else "failed"))

@@ -113,7 +113,7 @@ def serve(request: PlanRequest, library: Library | None = None, *,
         if not starts:
             return run(req, checkpoint=checkpoint)
         try:
-            return run(req, starts=starts, on_step=record_step)
+            return run(req, starts=starts, keep=rule.keep, on_step=record_step)
         except SolveFailed as exc:
             if not seeds_after_start:
                 raise
@@ -175,8 +175,8 @@ def serve(request: PlanRequest, library: Library | None = None, *,
         checkpoint = library.checkpoint_path(request.task, tid)
     after = f" ({note})" if pres else ""  # the prerequisite stays recorded for next time
     starts: list[NeighbourStart] = []
+    rule = neighbour_rule or NeighbourRule.load()
     if seeding != "random" and library is not None:
-        rule = neighbour_rule or NeighbourRule.load()
         starts, said = _starts(request, library, rule)
         if not starts and seeding == "neighbour":
             raise SolveFailed(f"seeding 'neighbour': {said}")
