@@ -132,7 +132,8 @@ def test_a_request_between_two_solved_ones_starts_from_both_and_keeps_the_lower_
     from traj_gen.planning.serve import serve
 
     lib, first = library_with_a_hop  # mu 0.2, and mu 0.4 from the test before
-    served = serve(_hop(mu=0.32), lib, log=lambda _text: None)
+    served = serve(_hop(mu=0.32), lib, log=lambda _text: None,
+                   neighbour_rule=replace(RULE, keep="lowest"))
     traj = served.trajectory
     start = traj.request["start"]
     candidates = start["candidates"]

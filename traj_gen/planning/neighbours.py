@@ -46,8 +46,8 @@ class NeighbourRule:
     # Also start from the nearest neighbour on the request's other side within this
     # distance, side by side with the nearest (0: the nearest only).
     other_side: float = 2.0
-    # Of the starts side by side: the lowest J ("lowest") or the first answer ("first").
-    keep: str = "lowest"
+    # Of the starts side by side: the first answer ("first") or the lowest J ("lowest").
+    keep: str = "first"
 
     @classmethod
     def load(cls, overrides: dict[str, Any] | None = None) -> NeighbourRule:
@@ -62,7 +62,7 @@ class NeighbourRule:
                    enter_eps=float(data.get("enter_eps", 1e-4)),
                    multipliers=bool(data.get("multipliers", False)),
                    other_side=float(data.get("other_side", 2.0)),
-                   keep=str(data.get("keep", "lowest")))
+                   keep=str(data.get("keep", "first")))
         if not 0 < rule.max_distance <= rule.reach:
             raise ValueError(f"neighbours.max_distance: allowed (0, reach = {rule.reach}], "
                              f"got {rule.max_distance}")

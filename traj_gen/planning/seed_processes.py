@@ -324,7 +324,8 @@ class _Turn:
                 entry["message"] = _ended(out)
             candidates.append(entry)
         traj = best.outcome.value
-        traj.request["start"] = {**(traj.request.get("start") or {}), "candidates": candidates}
+        traj.request["start"] = {**(traj.request.get("start") or {}), "keep": self.keep,
+                                 "candidates": candidates}
         return traj
 
     def running(self, job: _Job) -> Any:

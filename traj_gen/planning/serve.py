@@ -253,10 +253,12 @@ def _started_from(start: dict[str, Any]) -> str:
         text += f", through {len(start['steps'])} recorded step(s)"
     others = [c for c in candidates if c is not chosen]
     if others:
-        ends = [f"J {c['J']:.4g}" if c.get("J") is not None else "failed" for c in others]
+        ends = [f"J {c['J']:.4g}" if c.get("J") is not None else c.get("message", "")
+                for c in others]
+        kept = "the lower J kept" if start.get("keep") == "lowest" else "the first answer kept"
         text += "; side by side with " + ", ".join(
             f"{c['neighbour']} ({end})" for c, end in zip(others, ends, strict=True)
-        ) + ": the lower J kept"
+        ) + f": {kept}"
     return text
 
 
