@@ -9,15 +9,6 @@
 # in the library (so the library grows along the path).
 max_distance: 1.0
 reach: 4.0
-# A request between two solutions starts from both, side by side (one solver process each),
-# and the lower J that verifies is returned: the nearest, and the nearest on the request's
-# other side within this distance (0: the nearest only). Shrinking a motion did better than
-# stretching it (2026-12-24, biped turns 2 m/s N = 100: 45 deg from 60 deg J 67.28, from
-# 30 deg 92.70; 60 deg from 90 deg 66.67, from 45 deg 111.22). docs/neighbours.md.
-other_side: 2.0
-# Of the two starts, the answer kept: "first", the first that verifies (the other is
-# ended then), or "lowest", the lower J once both have answered.
-keep: first
 scales:
   mu: 0.5                 # the friction coefficient
   nodes: 50               # N: a neighbour of another N is interpolated in time
@@ -29,6 +20,17 @@ scales:
   swing_height: 0.05      # m
   distance: 0.25          # m (the monopod hop)
   flight_time: 0.05       # s
+# A request between two solutions starts from both, side by side (one solver process each):
+# the nearest, and the nearest on the request's other side within this distance (0: the
+# nearest only).
+other_side: 2.0
+# Of the two starts, the answer kept: "first", the first that verifies (the other is ended
+# then), or "lowest", the lower J once both have answered. Chosen from the leave-one-out over
+# Table 6.1 and the steady states between the presets (2026-12-24, biped 2 m/s, N = 100,
+# docs/benchmarks.md "Two starts side by side"): "first" median 44 s per turn (27-164 s),
+# J within 5 % of the random-seed optimum or lower in 6 of 8; "lowest" median 75 s (38-301
+# s), the same 6 of 8, and the 1.5 m/s gait waited 743 s for its second start.
+keep: first
 # How the ladder is entered from the neighbour: the schedule's J_torque stages from
 # enter_eps down to the request's final eps, the first with config/solver.yaml's
 # stage_options.neighbour. Chosen from the measurements in docs/benchmarks.md.

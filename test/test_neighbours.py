@@ -87,6 +87,10 @@ def test_the_rule_names_a_bad_setting():
         NeighbourRule.load({"max_distance": 9.0, "reach": 4.0})
     with pytest.raises(ValueError, match="unknown settings"):
         NeighbourRule.load({"radius": 1.0})
+    with pytest.raises(ValueError, match="scales: no scale above 0"):
+        NeighbourRule.load({"scales": {}})
+    with pytest.raises(ValueError, match="keep"):
+        NeighbourRule.load({"keep": "best"})
     with pytest.raises(InvalidRequest, match="seeding"):
         from traj_gen.planning.serve import serve
 

@@ -66,6 +66,10 @@ class NeighbourRule:
         if not 0 < rule.max_distance <= rule.reach:
             raise ValueError(f"neighbours.max_distance: allowed (0, reach = {rule.reach}], "
                              f"got {rule.max_distance}")
+        if not any(s > 0 for s in rule.scales.values()):
+            raise ValueError("neighbours.scales: no scale above 0, so no solution could be a "
+                             "neighbour (every number would have to be equal); give each "
+                             "number that may differ its scale, e.g. mu: 0.5")
         if any(s < 0 for s in rule.scales.values()):
             raise ValueError("neighbours.scales: allowed >= 0 (0: must be equal)")
         if not rule.enter_eps > 0:
@@ -141,8 +145,9 @@ def across(library: Library, request: PlanRequest, rule: NeighbourRule,
     of ``request`` from ``neighbour`` (the request between the two), or None.
 
     A continuation that shrinks a motion (a 60 deg turn from a 90 deg one) found lower J
-    than one that stretches it (from a 45 deg one) in 3 of 3 biped turns (docs/neighbours.md),
-    so a request between two solutions starts from both."""
+    than one that stretches it (from a 45 deg one) in 5 of the 7 biped turns where both
+    answered (docs/benchmarks.md, "Two starts side by side"), so a request between two
+    solutions starts from both."""
     if rule.other_side <= 0:
         return None
     own = describe(request)
