@@ -150,7 +150,7 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
                 heartbeat: Callable[[Any], None] | None = None,
                 gait: Trajectory | None = None, checkpoint: str | Path | None = None,
                 processes: ProcessSettings | None = None, starts: list[Any] | None = None,
-                keep: str = "lowest",
+                keep: str = "first",
                 on_step: Callable[[PlanRequest, Trajectory], None] | None = None,
                 **plan_options: Any) -> Trajectory:
     """``plan(request, ...)``'s answer (module docstring): the same arguments, the same
@@ -210,7 +210,6 @@ class _Turn:
                  on_step: Callable[[PlanRequest, Trajectory], None] | None = None) -> None:
         self.jobs, self.progress, self.heartbeat = jobs, progress, heartbeat
         self.keep, self.on_step = keep, on_step
-        self.lowest = keep is not None  # an answer from every job, not the first in order
         self.at = 0  # index of the seed whose outcome decides next
         self.kept: dict[int, list[StageStats]] = {j.index: [] for j in jobs}
         self.seen: dict[int, list[StageStats]] = {j.index: [] for j in jobs}
@@ -241,14 +240,14 @@ class _Turn:
         error to raise, a seed that ran out of time (as plan, the search ends there), or
         every seed failed."""
         ends = ("trajectory", *_ENDS_ALL) if self.keep == "first" else _ENDS_ALL
-        if self.lowest and any(j.outcome is not None and j.outcome.kind in ends
+        if self.keep is not None and any(j.outcome is not None and j.outcome.kind in ends
                                for j in self.jobs):
             return True
         while self.at < len(self.jobs):
             job = self.jobs[self.at]
             if job.outcome is None:
                 return False
-            if not self.lowest and (job.outcome.kind != "failed"
+            if self.keep is None and (job.outcome.kind != "failed"
                                     or _ran_out_of_time(job.outcome)):
                 return True
             self.at += 1
@@ -261,8 +260,8 @@ class _Turn:
     def answer(self, t0: float) -> Trajectory:
         """The decided seed's trajectory, or the error: SolveFailed with the attempts of
         every seed up to the decided one, in order."""
-        if self.lowest:
-            best = self._lowest()
+        if self.keep is not None:
+            best = self._kept()
             if best is not None:
                 return best
         out_of_time = False
@@ -285,7 +284,7 @@ class _Turn:
             if out.kind == "died":
                 attempts.append(_attempt(job.seed, self.seen[job.index],
                                          f"seed {job.seed}: {out.message}"))
-                if self.lowest:
+                if self.keep is not None:
                     continue
                 break  # as a crash in this process would: no seed after it
             message, tried, took, problem_size = out.value
@@ -295,7 +294,7 @@ class _Turn:
             size = size or dict(problem_size or {})
             if _ran_out_of_time(out):
                 out_of_time = True
-                if not self.lowest:
+                if self.keep is None:
                     break
         tried = ", ".join(a.message for a in attempts) or "no seed tried"
         text = f"no seed succeeded ({len(attempts)} tried): {tried}"
@@ -303,8 +302,9 @@ class _Turn:
             text = f"time_limit reached after {time.monotonic() - t0:.1f} s: {text}"
         raise SolveFailed(text, attempts, timings=timings, problem_size=size)
 
-    def _lowest(self) -> Trajectory | None:
-        """The lowest-J trajectory of the neighbour starts, recording every start's end."""
+    def _kept(self) -> Trajectory | None:
+        """The kept trajectory of the neighbour starts (the lowest J of those that answered;
+        with keep "first", the one that did), recording every start's end."""
         done = [j for j in self.jobs if j.outcome is not None and j.outcome.kind == "trajectory"]
         if not done:
             return None

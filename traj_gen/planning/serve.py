@@ -9,8 +9,9 @@ experiment (local or on the Dask grid). In order:
 3. look the request itself up in the library by its trajectory id (``use_library``);
 4. choose its start (``seeding``): the nearest solved neighbour in the library, and the
    nearest on the request's other side where there is one (planning/neighbours.py; the
-   two solved side by side, the lower J kept; a far one is approached in steps, each
-   solved and recorded), else the request's random seeds;
+   two solved side by side, the first answer or the lower J kept as config/neighbours.yaml
+   says; a far one is approached in steps, each solved and recorded), else the request's
+   random seeds;
 5. solve it with ``plan``, its seeds side by side in solver processes
    (``seed_processes.solve_seeds``), each going on from its stage checkpoint when one holds
    this problem (the library's, or the caller's ``checkpoint``); a neighbour start that
@@ -98,7 +99,7 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     def solve(req: PlanRequest, checkpoint: str | Path | None = None,
               starts: list[NeighbourStart] | None = None, seeds_after_start: bool = True
               ) -> Trajectory:
-        """From ``starts`` where given (side by side, the lowest J), then (if every one
+        """From ``starts`` where given (side by side, ``rule.keep``), then (if every one
         fails and ``seeds_after_start``) from the request's seeds, the trajectory saying
         why (``request["start"]``)."""
         settings = None if not solver_overrides else \
