@@ -146,7 +146,9 @@ verify:                      # tolerances of optimize/verify.py
 processes:                   # how a request's seeds run (planning/seed_processes.py;
                              # docs/formulation.md, "Seeds side by side")
   seed_workers: 0            # seeds solved side by side, one process each; 0 = one per core,
-                             # never more than the seeds to try; 1 = one after another
+                             # never more than the seeds to try; 1 = one after another. Behind
+                             # neighbour starts the seeds share the same processes: a core no
+                             # start needs begins them at once (docs/neighbours.md)
   solver_process: auto       # auto: in a child process when there are seeds to run side by
                              # side, a time limit or a stop (it can then be ended at once, and
                              # a solver crash leaves the caller up); always; never: in the

@@ -22,6 +22,9 @@ from traj_gen.request import PlanRequest
 
 RULE = NeighbourRule(max_distance=1.0, reach=4.0, other_side=2.0,
                      scales={"mu": 0.5, "nodes": 50, "speed": 0.5, "turn_deg": 15.0})
+# In turn in this process: the starts first, the seeds only once every start has failed, so
+# which job answers does not depend on the machine's load.
+IN_TURN = {"processes": {"solver_process": "never"}}
 
 
 def _hop(**kw) -> PlanRequest:
@@ -114,7 +117,7 @@ def test_a_request_beside_a_solved_one_starts_from_it_and_verifies(library_with_
     from traj_gen.planning.serve import serve
 
     lib, first = library_with_a_hop
-    served = serve(_hop(mu=0.4), lib, log=lambda _text: None)
+    served = serve(_hop(mu=0.4), lib, log=lambda _text: None, solver_overrides=IN_TURN)
     traj = served.trajectory
     start = traj.request["start"]
     assert start["used"] and start["neighbour"] == first.trajectory_id
@@ -151,7 +154,7 @@ def test_a_request_between_two_solved_ones_starts_from_both_and_keeps_the_lower_
     # keep: first, the starts in turn in this process: the first answer ends the search
     first = serve(_hop(mu=0.28), lib, log=lambda _text: None,
                   neighbour_rule=replace(RULE, keep="first"),
-                  solver_overrides={"processes": {"solver_process": "never"}}).trajectory
+                  solver_overrides=IN_TURN).trajectory
     ends = first.request["start"]["candidates"]
     assert len(ends) == 2 and ends[0].get("J") == pytest.approx(first.stages[-1].objective)
     assert "answered first" in ends[1]["message"] and first.verification["passed"]
@@ -162,7 +165,7 @@ def test_a_far_request_is_reached_in_recorded_steps(library_with_a_hop):
 
     lib, _first = library_with_a_hop
     before = set(lib.index())
-    served = serve(_hop(mu=1.4), lib, log=lambda _text: None,
+    served = serve(_hop(mu=1.4), lib, log=lambda _text: None, solver_overrides=IN_TURN,
                    neighbour_rule=replace(RULE, max_distance=0.7))
     start = served.trajectory.request["start"]
     assert start["used"] and served.trajectory.verification["passed"]
@@ -174,8 +177,8 @@ def test_a_far_request_is_reached_in_recorded_steps(library_with_a_hop):
     assert f"through {len(added)} recorded step(s)" in served.note
 
 
-def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_and_says_so(library_with_a_hop,
-                                                                           tmp_path):
+def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_beside_it_and_says_so(
+        library_with_a_hop, tmp_path):
     from traj_gen.optimize.settings import solver_settings
     from traj_gen.planning.planner import merge_settings
     from traj_gen.planning.serve import serve
@@ -190,6 +193,12 @@ def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_and_says_so(librar
     assert not start["used"] and "max_iter" in start["message"]
     assert served.trajectory.request["seed_used"] == 0
     assert served.trajectory.verification["passed"]
+    # the seed was a job of the same pool of solver processes as the two starts
+    assert served.trajectory.request["solve_process"]["children"]
+    ends = start["candidates"]
+    assert [c.get("seed") for c in ends] == [None, None, 0] and "J" in ends[2], ends
+    assert all("max_iter" in c["message"] for c in ends[:2])
+    assert "seed 0, solved beside the neighbour start, answered" in served.note
     with pytest.raises(SolveFailed, match="neighbour start failed"):
         serve(_hop(mu=0.25), lib, seeding="neighbour", log=lambda _text: None,
               solver_overrides={"ladder": ladder})

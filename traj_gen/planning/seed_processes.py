@@ -28,6 +28,14 @@ ends the rest); ``keep="first"``: the first such answer, the other starts ended 
 steps ahead solves them in its job, and each solved step reaches ``on_step`` (the caller
 records it) as it comes.
 
+Seeds beside the starts (``seeds_beside``): the request's seeds are queued after the starts,
+so a core that no start needs solves them from the beginning, and a core a failed start
+leaves takes the next one. They are the fallback, started early. With "first" the answer is
+the first that verifies, a start's or a seed's; with "lowest" it is the starts' lowest J
+once every start is decided, a seed's only when no start answered, and no seed is begun
+after a start has answered. In the caller's process (no children) the jobs run in turn,
+starts first, so the seeds are then only tried once every start has failed.
+
 Where there is nothing to gain from a child process the seeds are solved here, in turn
 (``ProcessSettings.mode``): one seed without a time limit and without a stop (an
 experiment's seed), or this process may not start children (a Dask worker is a daemonic
@@ -150,26 +158,27 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
                 heartbeat: Callable[[Any], None] | None = None,
                 gait: Trajectory | None = None, checkpoint: str | Path | None = None,
                 processes: ProcessSettings | None = None, starts: list[Any] | None = None,
-                keep: str = "first",
+                keep: str = "first", seeds_beside: bool = False,
                 on_step: Callable[[PlanRequest, Trajectory], None] | None = None,
                 **plan_options: Any) -> Trajectory:
     """``plan(request, ...)``'s answer (module docstring): the same arguments, the same
     errors. ``processes``: default config/solver.yaml's. ``starts``: NeighbourStarts to solve
     side by side instead of the seeds, keeping the lowest J or the first answer (``keep``:
-    KEEPS). ``plan_options``: more of plan's
+    KEEPS), with the request's seeds queued after them when ``seeds_beside``.
+    ``plan_options``: more of plan's
     keyword arguments, handed to every seed's plan as they are (picklable: a solver process
     gets a copy)."""
     request.validate()  # before it is split: no seed to try is a bad request, not a failure
     if keep not in KEEPS:
         raise ValueError(f"keep: allowed {list(KEEPS)}, got {keep!r}")
     processes = processes or ProcessSettings.load()
+    seeds = list(request.seeds[: request.max_seed_attempts])
+    jobs = [_Job(k, replace(request, seeds=[s], max_seed_attempts=1),
+                 seed_checkpoint(checkpoint, s, len(seeds))) for k, s in enumerate(seeds)]
     if starts:
         one = replace(request, seeds=request.seeds[:1], max_seed_attempts=1)
-        jobs = [_Job(k, one, None, {"start": st}) for k, st in enumerate(starts)]
-    else:
-        seeds = list(request.seeds[: request.max_seed_attempts])
-        jobs = [_Job(k, replace(request, seeds=[s], max_seed_attempts=1),
-                     seed_checkpoint(checkpoint, s, len(seeds))) for k, s in enumerate(seeds)]
+        jobs = [_Job(k, one, None, {"start": st}) for k, st in enumerate(starts)] + [
+            replace(job, index=len(starts) + job.index) for job in jobs if seeds_beside]
     in_children, why = processes.mode(request, should_stop is not None, len(jobs))
     workers = processes.workers(len(jobs)) if in_children else 1
     t0 = time.monotonic()
@@ -194,16 +203,27 @@ class _Job:
     checkpoint: Path | None
     options: dict[str, Any] = field(default_factory=dict)  # its own plan options (a start)
     outcome: Outcome | None = None
+    began: bool = False  # its solve was started (a job still queued at the answer was not)
 
     @property
     def seed(self) -> int:
         return self.request.seeds[0]
 
+    @property
+    def start(self) -> Any:
+        """Its NeighbourStart, or None: a seed's job."""
+        return self.options.get("start")
+
+    @property
+    def answered(self) -> bool:
+        return self.outcome is not None and self.outcome.kind == "trajectory"
+
 
 class _Turn:
     """The seeds in order; the one whose turn it is gets its stages to the caller live.
-    ``keep`` (neighbour starts, not seeds): the answer is the lowest J of all the jobs
-    ("lowest") or the first that answers ("first"), not the first in order that succeeds."""
+    ``keep`` (neighbour starts, not seeds): the answer is the lowest J of the starts
+    ("lowest"; a seed beside them only when no start answered) or the first that answers
+    ("first", a start or a seed), not the first in order that succeeds (module docstring)."""
 
     def __init__(self, jobs: list[_Job], progress: Callable[[StageStats], None] | None,
                  heartbeat: Callable[[Any], None] | None, keep: str | None = None,
@@ -239,16 +259,13 @@ class _Turn:
         """Move past every decided failure; True once the answer is known: a success, an
         error to raise, a seed that ran out of time (as plan, the search ends there), or
         every seed failed."""
-        ends = ("trajectory", *_ENDS_ALL) if self.keep == "first" else _ENDS_ALL
-        if self.keep is not None and any(j.outcome is not None and j.outcome.kind in ends
-                               for j in self.jobs):
-            return True
+        if self.keep is not None:
+            return self._settled_keeping()
         while self.at < len(self.jobs):
             job = self.jobs[self.at]
             if job.outcome is None:
                 return False
-            if self.keep is None and (job.outcome.kind != "failed"
-                                    or _ran_out_of_time(job.outcome)):
+            if job.outcome.kind != "failed" or _ran_out_of_time(job.outcome):
                 return True
             self.at += 1
             if self.at < len(self.jobs):
@@ -256,6 +273,24 @@ class _Turn:
                     self._tell(stage)
                 self.kept[self.at].clear()
         return True
+
+    def wanted(self, job: _Job) -> bool:
+        """Is ``job`` still worth beginning? A seed beside the starts is not once a start has
+        answered: that answer is kept before any seed's."""
+        return job.start is not None or self.keep is None or not any(
+            j.answered for j in self.jobs if j.start is not None)
+
+    def _settled_keeping(self) -> bool:
+        """settle() for the neighbour starts (``keep``) and the seeds beside them."""
+        if any(j.outcome is not None and j.outcome.kind in _ENDS_ALL for j in self.jobs):
+            return True
+        starts_decided = all(j.outcome is not None for j in self.jobs if j.start is not None)
+        if any(j.answered for j in self.jobs) and (self.keep == "first" or starts_decided):
+            return True
+        if all(j.outcome is not None for j in self.jobs):
+            self.at = len(self.jobs) - 1  # every attempt goes into the failure
+            return True
+        return False
 
     def answer(self, t0: float) -> Trajectory:
         """The decided seed's trajectory, or the error: SolveFailed with the attempts of
@@ -288,7 +323,8 @@ class _Turn:
                     continue
                 break  # as a crash in this process would: no seed after it
             message, tried, took, problem_size = out.value
-            attempts += tried or [_attempt(job.seed, [], f"seed {job.seed}: {message}")]
+            who = f"seed {job.seed}" if job.start is None else f"start {job.start.source}"
+            attempts += tried or [_attempt(job.seed, [], f"{who}: {message}")]
             for k, v in (took or {}).items():
                 timings[k] = timings.get(k, 0.0) + v
             size = size or dict(problem_size or {})
@@ -298,33 +334,52 @@ class _Turn:
                     break
         tried = ", ".join(a.message for a in attempts) or "no seed tried"
         text = f"no seed succeeded ({len(attempts)} tried): {tried}"
+        if any(j.start is not None for j in self.jobs):
+            text = f"no start or seed succeeded ({len(attempts)} tried): {tried}"
         if out_of_time:
             text = f"time_limit reached after {time.monotonic() - t0:.1f} s: {text}"
         raise SolveFailed(text, attempts, timings=timings, problem_size=size)
 
     def _kept(self) -> Trajectory | None:
         """The kept trajectory of the neighbour starts (the lowest J of those that answered;
-        with keep "first", the one that did), recording every start's end."""
-        done = [j for j in self.jobs if j.outcome is not None and j.outcome.kind == "trajectory"]
-        if not done:
+        with keep "first", the one that did), else of the first seed beside them that
+        answered, recording every start's and every begun seed's end."""
+        starts = [j for j in self.jobs if j.start is not None and j.answered]
+        seeds = [j for j in self.jobs if j.start is None and j.answered]
+        if not starts and not seeds:
             return None
-        best = min(done, key=lambda j: float(j.outcome.value.stages[-1].objective))
+        best = min(starts, key=lambda j: float(j.outcome.value.stages[-1].objective)) \
+            if starts else seeds[0]
+        winner = "another start" if best.start is not None else f"seed {best.seed}"
         candidates = []
         for job in self.jobs:
-            start, out = job.options["start"], job.outcome
-            entry = {"neighbour": start.source,
-                     "distance": start.distance * (len(start.ahead) + 1),
-                     "steps_ahead": len(start.ahead)}
-            if out is not None and out.kind == "trajectory":
+            if job.start is None and not job.began:
+                continue
+            entry: dict[str, Any] = {"seed": job.seed} if job.start is None else {
+                "neighbour": job.start.source,
+                "distance": job.start.distance * (len(job.start.ahead) + 1),
+                "steps_ahead": len(job.start.ahead)}
+            out = job.outcome
+            if job.answered:
                 traj = out.value
                 entry.update(J=float(traj.stages[-1].objective),
                              iterations=sum(int(s.iterations) for s in traj.stages),
-                             wall_time_s=(traj.request.get("start") or {}).get("wall_time_s"))
+                             wall_time_s=(traj.request.get("start") or {}).get(
+                                 "wall_time_s", traj.request.get("elapsed_s")))
             else:
-                entry["message"] = _ended(out)
+                entry["message"] = _ended(out, "a start" if job.start is None and
+                                          best.start is not None else winner)
             candidates.append(entry)
         traj = best.outcome.value
-        traj.request["start"] = {**(traj.request.get("start") or {}), "keep": self.keep,
+        if best.start is not None:
+            traj.request["start"] = {**(traj.request.get("start") or {}), "keep": self.keep,
+                                     "candidates": candidates}
+            return traj
+        tried = [j.start for j in self.jobs if j.start is not None]
+        why = "; ".join(f"{c['neighbour']}: {c['message']}" for c in candidates
+                        if "neighbour" in c)
+        traj.request["start"] = {**tried[0].record(), "used": False, "message": why,
+                                 "tried": [st.source for st in tried], "keep": self.keep,
                                  "candidates": candidates}
         return traj
 
@@ -367,6 +422,7 @@ def _run_here(turn: _Turn, should_stop: Callable[[], bool] | None, deadline: flo
         robot = robot if robot is not None else load_robot_model(job.request.robot)
         request = job.request if deadline is None else replace(
             job.request, time_limit=max(deadline - time.monotonic(), 1e-9))
+        job.began = True
         try:
             traj = plan(request, progress=lambda s, job=job: turn.stage(job, s),
                         should_stop=should_stop, robot=robot,
@@ -383,9 +439,9 @@ def _run_here(turn: _Turn, should_stop: Callable[[], bool] | None, deadline: flo
             return
 
 
-def _ended(outcome: Outcome | None) -> str:
+def _ended(outcome: Outcome | None, winner: str = "another start") -> str:
     if outcome is None or outcome.kind == "stopped":  # the answer came from another job
-        return "not finished: another start answered first"
+        return f"not finished: {winner} answered first"
     if outcome.kind == "failed":
         return str(outcome.value[0] or (outcome.value[1][0].message if outcome.value[1]
                                         else "failed"))
@@ -406,6 +462,9 @@ def _run_children(turn: _Turn, workers: int, should_stop: Callable[[], bool] | N
         while True:
             while pending and len(children) < workers:
                 job = pending.pop(0)
+                if not turn.wanted(job):
+                    continue
+                job.began = True
                 children[job.index] = SolverChild(
                     job.request, {**options, **job.options}, checkpoint=job.checkpoint,
                     deadline=deadline,

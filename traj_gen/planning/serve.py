@@ -99,9 +99,9 @@ def serve(request: PlanRequest, library: Library | None = None, *,
     def solve(req: PlanRequest, checkpoint: str | Path | None = None,
               starts: list[NeighbourStart] | None = None, seeds_after_start: bool = True
               ) -> Trajectory:
-        """From ``starts`` where given (side by side, ``rule.keep``), then (if every one
-        fails and ``seeds_after_start``) from the request's seeds, the trajectory saying
-        why (``request["start"]``)."""
+        """From ``starts`` where given (side by side, ``rule.keep``), with the request's
+        seeds queued beside them when ``seeds_after_start`` (seed_processes: a free core
+        starts on the fallback at once), the trajectory saying why (``request["start"]``)."""
         settings = None if not solver_overrides else \
             PlannerSettings.load(solver_overrides, robot=req.robot, task=req.task)
 
@@ -109,20 +109,12 @@ def serve(request: PlanRequest, library: Library | None = None, *,
             return solve_seeds(_time_left(r, deadline), progress=on_stage,
                                should_stop=should_stop, settings=settings,
                                heartbeat=heartbeat, gait=gait if req is request else None,
-                               processes=processes, **kw)
+                               processes=processes, checkpoint=checkpoint, **kw)
 
         if not starts:
-            return run(req, checkpoint=checkpoint)
-        try:
-            return run(req, starts=starts, keep=rule.keep, on_step=record_step)
-        except SolveFailed as exc:
-            if not seeds_after_start:
-                raise
-            failed = str(exc)
-        traj = run(req, checkpoint=checkpoint)
-        traj.request["start"] = {**starts[0].record(), "used": False, "message": failed,
-                                 "tried": [st.source for st in starts]}
-        return traj
+            return run(req)
+        return run(req, starts=starts, keep=rule.keep, on_step=record_step,
+                   seeds_beside=seeds_after_start)
 
     def record_step(step: PlanRequest, solved: Trajectory) -> None:
         prerequisites.record(library, solved, step, namespace=namespace)
@@ -242,11 +234,15 @@ def _starts(request: PlanRequest, library: Library, rule: NeighbourRule
 
 def _started_from(start: dict[str, Any]) -> str:
     """Where a neighbour-started trajectory came from, for ``Served.note``."""
-    if not start.get("used"):
-        return f"the neighbour start failed ({start.get('message', '')}): random seeds"
-    origin = start.get("origin", start.get("neighbour"))
     candidates = start.get("candidates") or []
-    chosen = next((c for c in candidates if c["neighbour"] == origin), None)
+    if not start.get("used"):
+        seed = next((c["seed"] for c in candidates if "seed" in c and "J" in c), None)
+        if seed is None:
+            return f"the neighbour start failed ({start.get('message', '')}): random seeds"
+        return (f"seed {seed}, solved beside the neighbour start, answered "
+                f"({start.get('message', '')})")
+    origin = start.get("origin", start.get("neighbour"))
+    chosen = next((c for c in candidates if c.get("neighbour") == origin), None)
     text = f"started from the solved neighbour {origin}"
     if chosen is not None:
         text += f" at distance {chosen['distance']:.2f}"
@@ -258,8 +254,8 @@ def _started_from(start: dict[str, Any]) -> str:
                 for c in others]
         kept = "the lower J kept" if start.get("keep") == "lowest" else "the first answer kept"
         text += "; side by side with " + ", ".join(
-            f"{c['neighbour']} ({end})" for c, end in zip(others, ends, strict=True)
-        ) + f": {kept}"
+            f"{c['neighbour'] if 'neighbour' in c else 'seed ' + str(c['seed'])} ({end})"
+            for c, end in zip(others, ends, strict=True)) + f": {kept}"
     return text
 
 
