@@ -1,0 +1,149 @@
+"""How a neighbour start enters its last stage, probed two ways.
+
+    python -m bench.probes.neighbour_entry hop --variants base monotone lbfgs enter1e-2
+        [--seeds 0 1] [--cache DIR]
+    python -m bench.probes.neighbour_entry again --turns right45 left90 --points CACHE_DIR
+
+hop: the monopod hop at N = 50 across surfaces (bench.neighbour_starts's hop cases: 0.2 from
+    1.0 and back, 0.5 from either), each case planned in this process from the same
+    neighbour start (its recorded step included) once per variant of the first stage from
+    the neighbour: ``base`` (config/solver.yaml's stage_options.neighbour), ``monotone``
+    (its mu_strategy monotone), ``lbfgs`` (its hessian_approximation limited-memory),
+    ``enter1e-2`` (the ladder entered at eps 1e-2, three stages, instead of 1e-4). The
+    random-seed hops are cached in ``--cache`` for the next run.
+again: the turns of the leave-one-out (bench.neighbour_starts turns) answered as the planner
+    answers them, then their final stage solved again from the answer itself, up to three
+    times while J falls by more than 0.5 %: does a second solve of the last stage lower the
+    J of a neighbour start's answer?
+One line of JSON per plan: the case, the variant or pass, iterations per stage, wall s, J,
+the random-seed optimum and the load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from bench.neighbour_starts import turn_cases
+from traj_gen.io.library import Library
+from traj_gen.planning.neighbours import NeighbourRule
+from traj_gen.planning.planner import NeighbourStart, PlannerSettings, plan
+from traj_gen.planning.prerequisites import record
+from traj_gen.planning.serve import _starts, serve
+from traj_gen.request import PlanRequest
+from traj_gen.trajectory import SolverPoint, Trajectory
+
+VARIANTS = ("base", "monotone", "lbfgs", "enter1e-2")
+PAIRS = ((0.2, 1.0), (1.0, 0.2), (0.5, 0.2), (0.5, 1.0))  # (request mu, neighbour mu)
+
+
+def _hop(mu: float, seed: int) -> PlanRequest:
+    return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=50, seeds=[seed],
+                       max_seed_attempts=1)
+
+
+def _random_hop(mu: float, seed: int, cache: Path) -> Trajectory:
+    file = cache / f"hop_mu{mu}_seed{seed}.npz"
+    point = file.with_name(file.name + ".point.npz")
+    if file.is_file() and point.is_file():
+        traj = Trajectory.load(file)
+        traj.point = SolverPoint.load(point)
+        return traj
+    traj = serve(_hop(mu, seed), None, log=lambda _text: None).trajectory
+    cache.mkdir(parents=True, exist_ok=True)
+    traj.save(file)
+    traj.point.save(point)
+    return traj
+
+
+def _variant(name: str) -> tuple[PlannerSettings, float]:
+    """The hop's settings with the variant's first stage, and the eps it enters at."""
+    settings = PlannerSettings.load(robot="monopod", task="monopod-hop")
+    options = {k: dict(v) for k, v in settings.ladder.stage_options.items()}
+    extra = {"monotone": {"mu_strategy": "monotone"},
+             "lbfgs": {"hessian_approximation": "limited-memory"}}.get(name, {})
+    options["neighbour"] = {**options.get("neighbour", {}), **extra}
+    settings.ladder = replace(settings.ladder, stage_options=options)
+    return settings, 1e-2 if name == "enter1e-2" else NeighbourRule.load().enter_eps
+
+
+def _outcome(run: Any, *args: Any, **kwargs: Any) -> dict[str, Any]:
+    """run(*args, **kwargs), a Trajectory, timed: its row (the trajectory kept in it)."""
+    t0 = time.monotonic()
+    try:
+        traj = run(*args, **kwargs)
+    except Exception as exc:  # a failed variant is a result too
+        return {"failed": str(exc)[:200], "wall_s": round(time.monotonic() - t0, 1)}
+    return {"wall_s": round(time.monotonic() - t0, 1),
+            "iterations": [int(s.iterations) for s in traj.stages],
+            "J": round(float(traj.stages[-1].objective), 4),
+            "verified": bool(traj.verification.get("passed")), "trajectory": traj}
+
+
+def _print(row: dict[str, Any]) -> None:
+    row.pop("trajectory", None)
+    print(json.dumps({**row, "load": round(os.getloadavg()[0], 1)}), flush=True)
+
+
+def hop(variants: list[str], seeds: list[int], cache: Path) -> None:
+    rule = NeighbourRule.load()
+    for seed in seeds:
+        solved = {mu: _random_hop(mu, seed, cache) for mu in (0.2, 0.5, 1.0)}
+        for mu, source in PAIRS:
+            lib = Library(tempfile.mkdtemp(prefix="neighbour-entry-"))
+            record(lib, solved[source], _hop(source, seed))
+            starts, _why = _starts(_hop(mu, seed), lib, rule)
+            for name in variants:
+                settings, enter = _variant(name)
+                start = replace(starts[0], enter_eps=enter)
+                row = _outcome(plan, _hop(mu, seed), start=start, settings=settings)
+                _print({"case": f"hop_mu{mu}_from_mu{source}_seed{seed}", "variant": name,
+                        **row, "J_random_seed": round(float(solved[mu].stages[-1].objective), 4)})
+
+
+def _answer(request: PlanRequest, lib: Library) -> Trajectory:
+    return serve(request, lib, use_library=False, log=lambda _text: None).trajectory
+
+
+def again(turns: list[str], points: Path) -> None:
+    for name, request, lib, reference in turn_cases(turns, points):
+        row = _outcome(_answer, request, lib)
+        traj = row.get("trajectory")
+        _print({"case": name, "pass": 0, **row, "J_random_optimum": reference})
+        for k in range(1, 4):
+            if traj is None:
+                break
+            J = float(traj.stages[-1].objective)
+            row = _outcome(plan, request, start=NeighbourStart(traj, "itself"))
+            traj = row.get("trajectory")
+            _print({"case": name, "pass": k, **row, "J_random_optimum": reference})
+            if traj is None or float(traj.stages[-1].objective) > J * 0.995:
+                break
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("kind", choices=("hop", "again"))
+    ap.add_argument("--variants", nargs="*", choices=VARIANTS, default=list(VARIANTS))
+    ap.add_argument("--seeds", nargs="*", type=int, default=[0, 1])
+    ap.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "hop-cache")
+    ap.add_argument("--turns", nargs="*", default=["right45", "left90"])
+    ap.add_argument("--points", type=Path, metavar="CACHE_DIR")
+    args = ap.parse_args()
+    if args.kind == "hop":
+        hop(args.variants, args.seeds, args.cache)
+    else:
+        again(args.turns, args.points)
+
+
+if __name__ == "__main__":
+    main()
