@@ -1,7 +1,7 @@
 """How a neighbour start enters its last stage, probed two ways.
 
     python -m bench.probes.neighbour_entry hop --variants base monotone lbfgs enter1e-2
-        [--seeds 0 1] [--cache DIR]
+        [--seeds 0 1] [--cache DIR] [--cases hop_mu0.5_from_mu1.0] [--limit S]
     python -m bench.probes.neighbour_entry again --turns right45 left90 --points CACHE_DIR
 
 hop: the monopod hop at N = 50 across surfaces (bench.neighbour_starts's hop cases: 0.2 from
@@ -9,8 +9,13 @@ hop: the monopod hop at N = 50 across surfaces (bench.neighbour_starts's hop cas
     neighbour start (its recorded step included) once per variant of the first stage from
     the neighbour: ``base`` (config/solver.yaml's stage_options.neighbour), ``monotone``
     (its mu_strategy monotone), ``lbfgs`` (its hessian_approximation limited-memory),
-    ``enter1e-2`` (the ladder entered at eps 1e-2, three stages, instead of 1e-4). The
-    random-seed hops are cached in ``--cache`` for the next run.
+    ``enter1e-2`` (the ladder entered at eps 1e-2, three stages, instead of 1e-4), and
+    ``fixed-contact``: the neighbour's contact modes fixed, so that only the friction
+    complementarities are left (a node and foot in flight, its summed gap above 1 mm and
+    its normal force below 1e-3 BW: the normal force fixed at 0; in stance, the reverse:
+    the gap fixed at 0; either way its contact complementarity dropped), one leg from the
+    neighbour (no recorded step). The random-seed hops are cached in ``--cache`` for the
+    next run; ``--limit``: a time limit per plan.
 again: the turns of the leave-one-out (bench.neighbour_starts turns) answered as the planner
     answers them, then their final stage solved again from the answer itself, up to three
     times while J falls by more than 0.5 %: does a second solve of the last stage lower the
@@ -33,16 +38,32 @@ from typing import Any
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import pyomo.environ as pe
+
 from bench.neighbour_starts import turn_cases
 from traj_gen.io.library import Library
+from traj_gen.optimize.backends import ModelIndex, get_backend
+from traj_gen.optimize.contact import gap_node
+from traj_gen.optimize.extract import extract_trajectory
+from traj_gen.optimize.ladder import LadderConfig, enter_at, run_ladder
+from traj_gen.optimize.problem_size import problem_size
+from traj_gen.optimize.trajectory_start import write_trajectory
 from traj_gen.planning.neighbours import NeighbourRule
-from traj_gen.planning.planner import NeighbourStart, PlannerSettings, plan
+from traj_gen.planning.planner import (
+    NeighbourStart,
+    PlannerSettings,
+    build_problem,
+    plan,
+    solved_record,
+    verify,
+)
 from traj_gen.planning.prerequisites import record
 from traj_gen.planning.serve import _starts, serve
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import SolverPoint, Trajectory
 
-VARIANTS = ("base", "monotone", "lbfgs", "enter1e-2")
+VARIANTS = ("base", "monotone", "lbfgs", "enter1e-2", "fixed-contact")
+GAP_M, FORCE_BW = 1e-3, 1e-3  # fixed-contact: a mode is taken as clear beyond these
 PAIRS = ((0.2, 1.0), (1.0, 0.2), (0.5, 0.2), (0.5, 1.0))  # (request mu, neighbour mu)
 
 
@@ -94,18 +115,74 @@ def _print(row: dict[str, Any]) -> None:
     print(json.dumps({**row, "load": round(os.getloadavg()[0], 1)}), flush=True)
 
 
-def hop(variants: list[str], seeds: list[int], cache: Path) -> None:
+def _fix_contact(problem: Any) -> dict[str, int]:
+    """The neighbour's clear contact modes fixed in ``problem`` (module docstring)."""
+    m = problem.m
+    modes = {"flight": 0, "stance": 0, "left free": 0}
+    for n in m.N:
+        for f in m.F:
+            g = gap_node(problem, n)
+            gap = sum(pe.value(m.rho[g, j, f]) for j in m.J)
+            force = pe.value(m.grf[n, f, 2])
+            if gap > GAP_M and force < FORCE_BW:
+                m.grf[n, f, 2].fix(0.0)
+                modes["flight"] += 1
+            elif force > FORCE_BW and gap < GAP_M:
+                for j in m.J:
+                    m.rho[g, j, f].fix(0.0)
+                modes["stance"] += 1
+            else:
+                modes["left free"] += 1
+                continue
+            m.compl_contact[n, f].deactivate()
+    return modes
+
+
+def _fixed_contact_plan(request: PlanRequest, neighbour: Trajectory,
+                        settings: PlannerSettings) -> Trajectory:
+    """The last stage from ``neighbour`` with its contact modes fixed, verified."""
+    cfg = LadderConfig(**{**settings.ladder.__dict__, "final_eps": request.final_eps})
+    problem, task, params = build_problem(request)
+    backend = get_backend(request.backend)
+    write_trajectory(problem, neighbour)
+    modes = _fix_contact(problem)
+    index = ModelIndex.build(problem.m)
+    backend.prepare(problem.m, index)
+    deadline = time.monotonic() + request.time_limit if request.time_limit > 0 else None
+    result = run_ladder(problem, backend, cfg, stages=enter_at(cfg, request.final_eps),
+                        seed=None, deadline=deadline)
+    if not result.success:
+        raise RuntimeError(f"{result.message} (modes fixed: {modes})")
+    record = {**solved_record(request, problem, params, result.fallbacks, {}),
+              "seed_used": None, "fixed_modes": modes}
+    traj = extract_trajectory(problem, task.name, record, result.stages,
+                              dict(problem_size(problem.m, index)))
+    traj.verification = verify(traj, problem, task, params, request, cfg, settings)
+    return traj
+
+
+def hop(variants: list[str], seeds: list[int], cache: Path, cases: list[str],
+        limit: float) -> None:
     rule = NeighbourRule.load()
     for seed in seeds:
         solved = {mu: _random_hop(mu, seed, cache) for mu in (0.2, 0.5, 1.0)}
         for mu, source in PAIRS:
+            if cases and f"hop_mu{mu}_from_mu{source}" not in cases:
+                continue
             lib = Library(tempfile.mkdtemp(prefix="neighbour-entry-"))
             record(lib, solved[source], _hop(source, seed))
             starts, _why = _starts(_hop(mu, seed), lib, rule)
+            request = replace(_hop(mu, seed), time_limit=limit)
             for name in variants:
                 settings, enter = _variant(name)
+                if name == "fixed-contact":
+                    row = _outcome(_fixed_contact_plan, request, solved[source], settings)
+                    _print({"case": f"hop_mu{mu}_from_mu{source}_seed{seed}", "variant": name,
+                            **row, "J_random_seed": round(float(
+                                solved[mu].stages[-1].objective), 4)})
+                    continue
                 start = replace(starts[0], enter_eps=enter)
-                row = _outcome(plan, _hop(mu, seed), start=start, settings=settings)
+                row = _outcome(plan, request, start=start, settings=settings)
                 _print({"case": f"hop_mu{mu}_from_mu{source}_seed{seed}", "variant": name,
                         **row, "J_random_seed": round(float(solved[mu].stages[-1].objective), 4)})
 
@@ -136,11 +213,13 @@ def main() -> None:
     ap.add_argument("--variants", nargs="*", choices=VARIANTS, default=list(VARIANTS))
     ap.add_argument("--seeds", nargs="*", type=int, default=[0, 1])
     ap.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "hop-cache")
+    ap.add_argument("--cases", nargs="*", default=[], help="e.g. hop_mu0.5_from_mu1.0")
+    ap.add_argument("--limit", type=float, default=0.0, help="s per plan (0: none)")
     ap.add_argument("--turns", nargs="*", default=["right45", "left90"])
     ap.add_argument("--points", type=Path, metavar="CACHE_DIR")
     args = ap.parse_args()
     if args.kind == "hop":
-        hop(args.variants, args.seeds, args.cache)
+        hop(args.variants, args.seeds, args.cache, args.cases, args.limit)
     else:
         again(args.turns, args.points)
 
