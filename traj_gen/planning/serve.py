@@ -97,10 +97,10 @@ def serve(request: PlanRequest, library: Library | None = None, *,
             progress(stage, solving["label"])
 
     def solve(req: PlanRequest, checkpoint: str | Path | None = None,
-              starts: list[NeighbourStart] | None = None, seeds_after_start: bool = True
+              starts: list[NeighbourStart] | None = None, seeds_beside: bool = True
               ) -> Trajectory:
         """From ``starts`` where given (side by side, ``rule.keep``), with the request's
-        seeds queued beside them when ``seeds_after_start`` (seed_processes: a free core
+        seeds queued beside them when ``seeds_beside`` (seed_processes: a free core
         starts on the fallback at once), the trajectory saying why (``request["start"]``)."""
         settings = None if not solver_overrides else \
             PlannerSettings.load(solver_overrides, robot=req.robot, task=req.task)
@@ -114,7 +114,7 @@ def serve(request: PlanRequest, library: Library | None = None, *,
         if not starts:
             return run(req)
         return run(req, starts=starts, keep=rule.keep, on_step=record_step,
-                   seeds_beside=seeds_after_start)
+                   seeds_beside=seeds_beside)
 
     def record_step(step: PlanRequest, solved: Trajectory) -> None:
         prerequisites.record(library, solved, step, namespace=namespace)
