@@ -187,9 +187,14 @@ def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_beside_it_and_says
     # One iteration cannot solve the last stage: the start fails as a real one does.
     ladder = merge_settings(solver_settings()["ladder"],
                             {"stage_options": {"neighbour": {"max_iter": 1}}})
+    told = []
     served = serve(_hop(mu=0.3), lib, log=lambda _text: None,
-                   solver_overrides={"ladder": ladder})
+                   solver_overrides={"ladder": ladder},
+                   progress=lambda stage, _label: told.append(stage))
     start = served.trajectory.request["start"]
+    # the seed's stages reached the caller once the starts had failed
+    assert [s.index for s in served.trajectory.stages] == [s.index for s in told[-len(
+        served.trajectory.stages):]]
     assert not start["used"] and "max_iter" in start["message"]
     assert served.trajectory.request["seed_used"] == 0
     assert served.trajectory.verification["passed"]

@@ -267,12 +267,16 @@ class _Turn:
                 return False
             if job.outcome.kind != "failed" or _ran_out_of_time(job.outcome):
                 return True
-            self.at += 1
-            if self.at < len(self.jobs):
-                for stage in self.kept[self.at]:
-                    self._tell(stage)
-                self.kept[self.at].clear()
+            self._pass_turn()
         return True
+
+    def _pass_turn(self) -> None:
+        """The next job's turn: the stages it has solved so far go to the caller now."""
+        self.at += 1
+        if self.at < len(self.jobs):
+            for stage in self.kept[self.at]:
+                self._tell(stage)
+            self.kept[self.at].clear()
 
     def wanted(self, job: _Job) -> bool:
         """Is ``job`` still worth beginning? A seed beside the starts is not once a start has
@@ -281,9 +285,14 @@ class _Turn:
             j.answered for j in self.jobs if j.start is not None)
 
     def _settled_keeping(self) -> bool:
-        """settle() for the neighbour starts (``keep``) and the seeds beside them."""
+        """settle() for the neighbour starts (``keep``) and the seeds beside them. The turn
+        (whose stages the caller sees live) passes on from a job that failed, so the stages
+        of a seed that answers after the starts failed reach the caller too."""
         if any(j.outcome is not None and j.outcome.kind in _ENDS_ALL for j in self.jobs):
             return True
+        while self.at < len(self.jobs) - 1 and self.jobs[self.at].outcome is not None \
+                and not self.jobs[self.at].answered:
+            self._pass_turn()
         starts_decided = all(j.outcome is not None for j in self.jobs if j.start is not None)
         if any(j.answered for j in self.jobs) and (self.keep == "first" or starts_decided):
             return True
@@ -316,14 +325,14 @@ class _Turn:
                 raise InvalidRequest(field, message.split(": ", 1)[-1])
             if out.kind == "error":
                 raise RuntimeError(f"seed {job.seed}: the solver process raised {out.value}")
+            who = f"seed {job.seed}" if job.start is None else f"start {job.start.source}"
             if out.kind == "died":
                 attempts.append(_attempt(job.seed, self.seen[job.index],
-                                         f"seed {job.seed}: {out.message}"))
+                                         f"{who}: {out.message}"))
                 if self.keep is not None:
                     continue
                 break  # as a crash in this process would: no seed after it
             message, tried, took, problem_size = out.value
-            who = f"seed {job.seed}" if job.start is None else f"start {job.start.source}"
             attempts += tried or [_attempt(job.seed, [], f"{who}: {message}")]
             for k, v in (took or {}).items():
                 timings[k] = timings.get(k, 0.0) + v

@@ -14,8 +14,9 @@ experiment (local or on the Dask grid). In order:
    random seeds;
 5. solve it with ``plan``, its seeds side by side in solver processes
    (``seed_processes.solve_seeds``), each going on from its stage checkpoint when one holds
-   this problem (the library's, or the caller's ``checkpoint``); a neighbour start that
-   fails falls back to the seeds, and the trajectory says so;
+   this problem (the library's, or the caller's ``checkpoint``); behind neighbour starts
+   the seeds are queued in the same solver processes, the fallback begun on any core no
+   start needs, and the trajectory says which answered;
 6. record it into the library, and drop the checkpoints.
 
 Without a library (an experiment's seeds: their folder is the store), steps 3, 4 and 6 are
@@ -235,10 +236,8 @@ def _starts(request: PlanRequest, library: Library, rule: NeighbourRule
 def _started_from(start: dict[str, Any]) -> str:
     """Where a neighbour-started trajectory came from, for ``Served.note``."""
     candidates = start.get("candidates") or []
-    if not start.get("used"):
-        seed = next((c["seed"] for c in candidates if "seed" in c and "J" in c), None)
-        if seed is None:
-            return f"the neighbour start failed ({start.get('message', '')}): random seeds"
+    if not start.get("used"):  # a seed beside the starts answered (seed_processes)
+        seed = next(c["seed"] for c in candidates if "seed" in c and "J" in c)
         return (f"seed {seed}, solved beside the neighbour start, answered "
                 f"({start.get('message', '')})")
     origin = start.get("origin", start.get("neighbour"))
