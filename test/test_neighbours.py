@@ -203,7 +203,7 @@ def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_beside_it_and_says
     ends = start["candidates"]
     assert [c.get("seed") for c in ends] == [None, None, 0] and "J" in ends[2], ends
     assert all("max_iter" in c["message"] for c in ends[:2])
-    assert "seed 0, solved beside the neighbour start, answered" in served.note
+    assert "seed 0, solved beside the start" in served.note
     with pytest.raises(SolveFailed, match="neighbour start failed"):
         serve(_hop(mu=0.25), lib, seeding="neighbour", log=lambda _text: None,
               solver_overrides={"ladder": ladder})

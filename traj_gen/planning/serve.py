@@ -236,10 +236,10 @@ def _starts(request: PlanRequest, library: Library, rule: NeighbourRule
 def _started_from(start: dict[str, Any]) -> str:
     """Where a neighbour-started trajectory came from, for ``Served.note``."""
     candidates = start.get("candidates") or []
-    if not start.get("used"):  # a seed beside the starts answered (seed_processes)
-        seed = next(c["seed"] for c in candidates if "seed" in c and "J" in c)
-        return (f"seed {seed}, solved beside the neighbour start, answered "
-                f"({start.get('message', '')})")
+    if not start.get("used"):
+        seed = next((c["seed"] for c in candidates if "seed" in c and "J" in c), None)
+        by = "random seeds" if seed is None else f"seed {seed}, solved beside the start"
+        return f"the neighbour start did not answer ({start.get('message', '')}): {by}"
     origin = start.get("origin", start.get("neighbour"))
     chosen = next((c for c in candidates if c.get("neighbour") == origin), None)
     text = f"started from the solved neighbour {origin}"
