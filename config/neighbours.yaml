@@ -10,7 +10,11 @@
 max_distance: 1.0
 reach: 4.0
 scales:
-  mu: 0.5                 # the friction coefficient
+  mu: 1.0                 # the friction coefficient: 0.2 <-> 1.0 (0.8) is started from
+                          # directly. Through a step at 0.6 (the scale 0.5 before) the
+                          # plan took 1.5-4.5x as long in 8 of 8, and its J was lower in
+                          # only 3 (2026-12-24, biped 2 m/s N = 100 and monopod hop N = 50,
+                          # two neighbours each way; bench/findings.md "mu steps")
   nodes: 50               # N: a neighbour of another N is interpolated in time
   final_eps: 0.0          # 0: must be equal
   speed: 0.5              # m/s (steady state, acceleration, deceleration, turn, hop)

@@ -121,7 +121,7 @@ def test_a_request_beside_a_solved_one_starts_from_it_and_verifies(library_with_
     traj = served.trajectory
     start = traj.request["start"]
     assert start["used"] and start["neighbour"] == first.trajectory_id
-    assert start["distance"] == pytest.approx(0.4)
+    assert start["distance"] == pytest.approx(0.2 / NeighbourRule.load().scales["mu"])
     # entered at the final eps: one stage, no J_initialize, no random seed
     assert [s.eps for s in traj.stages] == [1e-2]
     assert traj.request["seed_used"] is None and traj.verification["passed"]
