@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from traj_gen.analysis.turning import trajectory_turn
+from traj_gen.experiments.report import COUNTED_COLUMNS
 from traj_gen.model import load_robot
 from traj_gen.optimize.verify import verify_trajectory
 from traj_gen.trajectory import Trajectory
@@ -178,3 +179,12 @@ def test_side_by_side_counts_its_own_cells_per_surface():
         cells = [c.strip() for row in rows for c in row[2:-2]
                  if "(" in c and not c.strip().startswith("-")]
         assert compared == len(cells) and within == sum(not c.startswith("**") for c in cells)
+        # and per column: the same cells, column by column
+        named = re.search(r"Per column: (.*?)\.\n", block).group(1)
+        counts = {name: tuple(map(int, (a, b))) for name, a, b in
+                  re.findall(r"([a-z ]+?) (\d+) of (\d+)", named.replace("; ", ";"))}
+        for i, name in enumerate(COUNTED_COLUMNS):
+            column = [row[2 + i].strip() for row in rows]
+            column = [c for c in column if "(" in c and not c.startswith("-")]
+            assert counts.get(name, (0, 0)) == (
+                sum(not c.startswith("**") for c in column), len(column)), name

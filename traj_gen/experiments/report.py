@@ -301,6 +301,9 @@ def _rate_reference(index: dict[str, Any], refs: dict[str, Any]) -> Any:
     return None
 
 
+# The side-by-side columns that count towards "within 25 %", in the table's order.
+COUNTED_COLUMNS = ("duration", "air", "contact", "slip", "slip share", "overshoot",
+                   "undershoot", "rate")
 SURFACES = {1.0: "the sticky surface, our reading of Chapters 5 and 6 (the main table)",
             0.2: "the slippery surface"}
 
@@ -335,6 +338,7 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
             (index, sums))
     for mu in sorted(by_mu, reverse=True):
         rows, verdicts = [], []
+        per_column: list[list[bool]] = [[] for _ in COUNTED_COLUMNS]
         for index, sums in by_mu[mu]:
             _, ref = _thesis_ref(index, refs)
             seeds = list(sums.values())
@@ -355,6 +359,9 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
             compared.append(_compare([100 * s["slip_share_of_load"] for s in seeds],
                                      _reference(ref, "slip_share_of_contact_pct")))
             verdicts += [v for _, v in compared[:-2] if v is not None]
+            for column, (_, v) in zip(per_column, compared[:-2], strict=True):
+                if v is not None:
+                    column.append(v)
             mix = f" ({_seeding_mix(sums)})" if sums else ""
             rows.append(f"| {index['experiment']} | {index['success_count']} / "
                         f"{index['seed_count']}{mix} | "
@@ -363,7 +370,10 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
         lines += [f"### mu = {mu:g}" + (f": {name}" if name else ""), "",
                   f"Within 25 % of the thesis: {sum(verdicts)} of {len(verdicts)} compared "
                   "cells (the two by-load columns not counted: they restate contact and slip "
-                  "share).", "", *header, *rows, ""]
+                  "share). Per column: " + "; ".join(
+                      f"{name} {sum(v)} of {len(v)}" for name, v in zip(
+                          COUNTED_COLUMNS, per_column, strict=True) if v) + ".",
+                  "", *header, *rows, ""]
     return lines
 
 
