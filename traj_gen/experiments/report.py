@@ -337,7 +337,7 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
         by_mu.setdefault(float((index.get("request") or {}).get("mu", 0.2)), []).append(
             (index, sums))
     for mu in sorted(by_mu, reverse=True):
-        rows, verdicts = [], []
+        rows: list[str] = []
         per_column: list[list[bool]] = [[] for _ in COUNTED_COLUMNS]
         for index, sums in by_mu[mu]:
             _, ref = _thesis_ref(index, refs)
@@ -358,7 +358,6 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
                                      ref.get("contact_mean_ms")))
             compared.append(_compare([100 * s["slip_share_of_load"] for s in seeds],
                                      _reference(ref, "slip_share_of_contact_pct")))
-            verdicts += [v for _, v in compared[:-2] if v is not None]
             for column, (_, v) in zip(per_column, compared[:-2], strict=True):
                 if v is not None:
                     column.append(v)
@@ -368,7 +367,8 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
                         + " | ".join(c for c, _ in compared) + " |")
         name = SURFACES.get(mu, "")
         lines += [f"### mu = {mu:g}" + (f": {name}" if name else ""), "",
-                  f"Within 25 % of the thesis: {sum(verdicts)} of {len(verdicts)} compared "
+                  f"Within 25 % of the thesis: {sum(map(sum, per_column))} of "
+                  f"{sum(map(len, per_column))} compared "
                   "cells (the two by-load columns not counted: they restate contact and slip "
                   "share). Per column: " + "; ".join(
                       f"{name} {sum(v)} of {len(v)}" for name, v in zip(
