@@ -181,8 +181,10 @@ def test_side_by_side_counts_its_own_cells_per_surface():
         assert compared == len(cells) and within == sum(not c.startswith("**") for c in cells)
         # and per column: the same cells, column by column
         named = re.search(r"Per column: (.*?)\.\n", block).group(1)
-        counts = {name: tuple(map(int, (a, b))) for name, a, b in
-                  re.findall(r"([a-z ]+?) (\d+) of (\d+)", named.replace("; ", ";"))}
+        counts = {}
+        for part in named.split("; "):  # "<column> <within> of <compared>"
+            name, within_col, _of, compared_col = part.rsplit(" ", 3)
+            counts[name] = (int(within_col), int(compared_col))
         for i, name in enumerate(COUNTED_COLUMNS):
             column = [row[2 + i].strip() for row in rows]
             column = [c for c in column if "(" in c and not c.startswith("-")]

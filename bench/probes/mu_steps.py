@@ -30,7 +30,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from bench.neighbour_starts import RUNS, problem_of
-from bench.probes.neighbour_entry import _hop, _random_hop
+from bench.probes.neighbour_entry import hop_request, random_hop
 from traj_gen.planning.planner import NeighbourStart, plan
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import Trajectory
@@ -62,9 +62,9 @@ def monopod_cases(cache: Path) -> list[tuple[str, PlanRequest, PlanRequest, Traj
     cases = []
     for seed in (0, 1):
         for target, source in PAIRS:
-            cases.append((f"hop_mu{target}_from_mu{source}_seed{seed}", _hop(target, seed),
-                          _hop(STEP_MU, seed), _random_hop(source, seed, cache),
-                          float(_random_hop(target, seed, cache).stages[-1].objective)))
+            cases.append((f"hop_mu{target}_from_mu{source}_seed{seed}", hop_request(target, seed),
+                          hop_request(STEP_MU, seed), random_hop(source, seed, cache),
+                          float(random_hop(target, seed, cache).stages[-1].objective)))
     return cases
 
 

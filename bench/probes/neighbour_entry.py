@@ -67,19 +67,21 @@ GAP_M, FORCE_BW = 1e-3, 1e-3  # fixed-contact: a mode is taken as clear beyond t
 PAIRS = ((0.2, 1.0), (1.0, 0.2), (0.5, 0.2), (0.5, 1.0))  # (request mu, neighbour mu)
 
 
-def _hop(mu: float, seed: int) -> PlanRequest:
+def hop_request(mu: float, seed: int) -> PlanRequest:
+    """The benchmark's monopod hop at N = 50 on ``mu``, one seed."""
     return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=50, seeds=[seed],
                        max_seed_attempts=1)
 
 
-def _random_hop(mu: float, seed: int, cache: Path) -> Trajectory:
+def random_hop(mu: float, seed: int, cache: Path) -> Trajectory:
+    """That hop solved from its random seed, with its solver point, kept in ``cache``."""
     file = cache / f"hop_mu{mu}_seed{seed}.npz"
     point = file.with_name(file.name + ".point.npz")
     if file.is_file() and point.is_file():
         traj = Trajectory.load(file)
         traj.point = SolverPoint.load(point)
         return traj
-    traj = serve(_hop(mu, seed), None, log=lambda _text: None).trajectory
+    traj = serve(hop_request(mu, seed), None, log=lambda _text: None).trajectory
     cache.mkdir(parents=True, exist_ok=True)
     traj.save(file)
     traj.point.save(point)
@@ -165,14 +167,14 @@ def hop(variants: list[str], seeds: list[int], cache: Path, cases: list[str],
         limit: float) -> None:
     rule = NeighbourRule.load()
     for seed in seeds:
-        solved = {mu: _random_hop(mu, seed, cache) for mu in (0.2, 0.5, 1.0)}
+        solved = {mu: random_hop(mu, seed, cache) for mu in (0.2, 0.5, 1.0)}
         for mu, source in PAIRS:
             if cases and f"hop_mu{mu}_from_mu{source}" not in cases:
                 continue
             lib = Library(tempfile.mkdtemp(prefix="neighbour-entry-"))
-            record(lib, solved[source], _hop(source, seed))
-            starts, _why = _starts(_hop(mu, seed), lib, rule)
-            request = replace(_hop(mu, seed), time_limit=limit)
+            record(lib, solved[source], hop_request(source, seed))
+            starts, _why = _starts(hop_request(mu, seed), lib, rule)
+            request = replace(hop_request(mu, seed), time_limit=limit)
             for name in variants:
                 settings, enter = _variant(name)
                 if name == "fixed-contact":
