@@ -6,13 +6,15 @@ process can be ended at once (SIGTERM, then SIGKILL), and a crash in it (a segfa
 solver, the OOM killer's SIGKILL) ends only the child: the caller gets a SolveFailed that
 says how the solver process died, and goes on serving.
 
-The child is started with the "spawn" method (never "fork": the ROS node has threads, and a
-forked copy of their locks can hang). It sends back over a pipe every finished stage, every
-heartbeat (one a second when the caller wants none: where the solve is), and at the end its
-outcome: the Trajectory, or what plan raised. A solve through steps towards a far request
-sends each step's trajectory as it is solved, for the caller to record. The stage
-checkpoint is written by the child after every solved stage, so a stopped or killed child
-loses at most the stage it was in.
+The child is forked from multiprocessing's fork server (never from the caller itself: the ROS
+node has threads, and a forked copy of their locks can hang). The server is a fresh process
+that has imported the solver's modules once (PRELOAD), so a child starts without a new
+interpreter or its imports, and with one BLAS thread (SINGLE_THREAD_ENV). It sends back
+over a pipe every finished stage, every heartbeat (one a second when the caller wants none:
+where the solve is), and at the end its outcome: the Trajectory, or what plan raised. A
+solve through steps towards a far request sends each step's trajectory as it is solved, for
+the caller to record. The stage checkpoint is written by the child after every solved
+stage, so a stopped or killed child loses at most the stage it was in.
 """
 
 from __future__ import annotations
@@ -40,6 +42,27 @@ BEAT_EVERY_S = 1.0  # heartbeats sent at most this often when the caller asked f
 _running: dict[int, int] = {}  # pid -> seed of this process's live solver children
 _lock = threading.Lock()
 
+# A solve is single-threaded work and the planner runs one solver process a core, but the
+# BLAS under MUMPS, left to itself, spins a thread on every core. 2026-12-24, monopod hop
+# N = 50 from its neighbour, 411 iterations, one process: 26.6 s user + 24.5 s system for
+# 24-27 s wall; with one thread 21.3 + 4.1 s. A setting the caller made is kept.
+SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                     "MKL_NUM_THREADS": "1"}
+# Imported once by the fork server, not by every child (a module that cannot be imported is
+# skipped there). See bench/findings.md, 2026-12-24 "solver processes from a fork server".
+PRELOAD = ("traj_gen.planning.planner", "traj_gen.model.robot",
+           "traj_gen.optimize.backends.casadi_backend")
+
+
+def _context() -> Any:
+    """The fork server's context. The server is started by the first child and inherits this
+    process's environment then, which the thread settings are put into first."""
+    for name, value in SINGLE_THREAD_ENV.items():
+        os.environ.setdefault(name, value)
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(list(PRELOAD))
+    return ctx
+
 
 def running_solvers() -> dict[int, int]:
     """pid -> seed of the solver children this process is running now (to watch or end
@@ -66,12 +89,12 @@ class SolverChild:
                  heartbeats: bool = False) -> None:
         """``options``: plan's other keyword arguments (settings, gait, ...), picklable."""
         self.seed = request.seeds[0]
-        ctx = mp.get_context("spawn")
+        with _lock:
+            ctx = _context()
         self._conn, child_end = ctx.Pipe(duplex=False)
         self.process = ctx.Process(
             target=_child_main, name=f"traj_gen solver, seed {self.seed}", daemon=True,
-            args=(child_end, request, dict(options or {}), checkpoint, deadline, heartbeats,
-                  os.getpid()))
+            args=(child_end, request, dict(options or {}), checkpoint, deadline, heartbeats))
         self.process.start()
         child_end.close()  # the parent's copy: EOF on ours once the child is gone
         self.pid = self.process.pid
@@ -170,11 +193,11 @@ def death_message(exitcode: int | None) -> str:
 # ----- the child -------------------------------------------------------------------------------
 
 def _child_main(conn: Connection, request: PlanRequest, options: dict[str, Any],
-                checkpoint: str | Path | None, deadline: float | None, heartbeats: bool,
-                parent: int) -> None:
+                checkpoint: str | Path | None, deadline: float | None,
+                heartbeats: bool) -> None:
     # Ctrl-C in a terminal reaches the whole process group: the parent decides, and ends us.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
+    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
     from traj_gen.planning.planner import plan
 
     if deadline is not None:  # monotonic time is the machine's, the same in every process
@@ -246,7 +269,8 @@ class _Sender:
 
 
 def _exit_with_parent(parent: int) -> None:
-    # A parent killed outright (SIGKILL) cannot end its children: they end themselves.
+    # A caller killed outright (SIGKILL) cannot end its children: they end themselves. Our
+    # parent is the fork server, which exits as soon as the caller is gone.
     while os.getppid() == parent:
         time.sleep(_PARENT_CHECK_S)
     os._exit(1)
