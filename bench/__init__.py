@@ -23,3 +23,9 @@ the virtual environment was installed from. bench/run.py alone also runs as a sc
 - results/: committed records (a run's ``<date>-<commit>.json``/``.jsonl``; the findings'
   records as ``<date>-<what they measured>.jsonl``).
 """
+
+from traj_gen.planning.solver_process import use_one_blas_thread
+
+# Every tool here measures single-threaded solves, as the planner's solver processes run
+# them: the thread settings go in before numpy or the solver's libraries are loaded.
+use_one_blas_thread()

@@ -35,9 +35,6 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 SMALL = {"monopod_hop": {"nodes": 14, "seeds": [0, 1]},
          "biped_steady_2ms": {"nodes": 24, "seeds": [0]},
          "biped_turn_right45_2ms": {"nodes": 24, "seeds": [0]}}

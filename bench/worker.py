@@ -37,9 +37,6 @@ from typing import Any
 
 import yaml
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 _T0 = time.perf_counter()
 
 class RecordingBackend:

@@ -22,6 +22,7 @@ from typing import Any
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
 from traj_gen.io.library import DEFAULT_FOLDER as DEFAULT_LIBRARY
 from traj_gen.planning.progress import format_problem_size, format_stage, heartbeat_printer, say
+from traj_gen.planning.solver_process import use_one_blas_thread
 from traj_gen.trajectory import StageStats
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_CANCELLED = 0, 1, 2, 130
@@ -165,6 +166,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    use_one_blas_thread()  # a plan of one seed is solved in this process
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))

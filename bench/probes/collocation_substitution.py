@@ -33,9 +33,6 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 import numpy as np
 import pyomo.environ as pe
 from pyomo.core.expr.visitor import ExpressionReplacementVisitor

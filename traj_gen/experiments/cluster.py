@@ -22,11 +22,10 @@ from typing import Any
 import yaml
 
 from traj_gen.errors import InvalidRequest
+from traj_gen.planning.solver_process import SINGLE_THREAD_ENV
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "grid.yaml"
 CLUSTERS = ("local", "slurm")
-SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-                     "MKL_NUM_THREADS": "1"}
 LOCAL_KEYS = ("workers", "dashboard_address")
 SLURM_KEYS = ("queue", "account", "cores", "memory", "walltime", "job_extra_directives",
               "python", "local_directory", "log_directory", "interface")

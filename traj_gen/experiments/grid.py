@@ -59,12 +59,13 @@ from traj_gen.experiments.records import (
 from traj_gen.experiments.seeds import solve_seed_trajectory
 from traj_gen.planning.keys import request_key
 from traj_gen.planning.prerequisites import attach_prerequisites, find_prerequisite, record
+from traj_gen.planning.solver_process import SINGLE_THREAD_ENV
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import validate_request
 
 # Packages whose versions decide a solution (or how it was computed), recorded per result.
 PROVENANCE_PACKAGES = ("traj_gen", "casadi", "pyomo", "numpy", "sympy", "dask", "distributed")
-THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+THREAD_VARIABLES = tuple(SINGLE_THREAD_ENV)
 # Prerequisite solves and the seeds they are picked from sit on the grid's critical path:
 # the scheduler starts them before the independent seeds.
 PRIORITY_PREREQUISITE = 10

@@ -54,11 +54,18 @@ PRELOAD = ("traj_gen.planning.planner", "traj_gen.model.robot",
            "traj_gen.optimize.backends.casadi_backend")
 
 
+def use_one_blas_thread() -> None:
+    """SINGLE_THREAD_ENV into this process's environment, where it has no setting of its own:
+    for the solver processes it starts, and for its own solves if the solver's libraries are
+    not loaded yet (they read the settings once, when they are loaded)."""
+    for name, value in SINGLE_THREAD_ENV.items():
+        os.environ.setdefault(name, value)
+
+
 def _context() -> Any:
     """The fork server's context. The server is started by the first child and inherits this
     process's environment then, which the thread settings are put into first."""
-    for name, value in SINGLE_THREAD_ENV.items():
-        os.environ.setdefault(name, value)
+    use_one_blas_thread()
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(list(PRELOAD))
     return ctx
