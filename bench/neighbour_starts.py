@@ -5,7 +5,7 @@ problem itself, and is compared with the random-seed optimum of the same problem
     python -m bench.neighbour_starts turns [--only right45 left60] [--out FILE.jsonl]
         [--points CACHE_DIR] [--multipliers]
     python -m bench.neighbour_starts steady [--points CACHE_DIR]
-    python -m bench.neighbour_starts hop [--seeds 0 1] [--multipliers]
+    python -m bench.neighbour_starts hop [--seeds 0 1] [--points CACHE_DIR] [--multipliers]
 
 turns: leave-one-out over Table 6.1 (the nine 2 m/s turns at N = 100, mu 0.2): the library
     holds the optimum of the other eight and the steady gait; two angles no preset has
@@ -20,8 +20,10 @@ entered, J against the optimum, whether it verified, the neighbour and the steps
     library the planner fills keeps beside each file. Each library trajectory is first planned
     again from itself (a neighbour start at distance 0), so the library holds it with its
     point, as the planner would have recorded it; kept in CACHE_DIR for the next run, and
-    each such refresh printed as a line of its own. The hop's library is solved here, so it
-    has its points anyway.
+    each such refresh printed as a line of its own. The hop's library is solved here from
+    random seeds (it has its points anyway), or read from CACHE_DIR when it holds those hops
+    (hop_mu<mu>_seed<k>.npz, as random_hop and the probes keep them): two commits are then
+    compared on the same neighbours.
 --multipliers: hand the neighbour's multipliers on too (config/neighbours.yaml multipliers).
 """
 
@@ -169,27 +171,52 @@ def steady_cases(only: list[str], cache: Path | None = None
             for v in (1.5, 3.0) if not only or f"steady_{v}ms" in only]
 
 
-def hop_cases(seeds: list[int]) -> list[tuple[str, PlanRequest, Library, float | None]]:
+def hop_request(mu: float, seed: int) -> PlanRequest:
+    """The benchmark's monopod hop at N = 50 on ``mu``, one seed."""
+    return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=50, seeds=[seed],
+                       max_seed_attempts=1)
+
+
+def random_hop(mu: float, seed: int, cache: Path) -> Trajectory:
+    """That hop solved from its random seed, with its solver point, kept in ``cache``."""
+    file = cache / f"hop_mu{mu}_seed{seed}.npz"
+    point = file.with_name(file.name + ".point.npz")
+    if file.is_file() and point.is_file():
+        traj = Trajectory.load(file)
+        traj.point = SolverPoint.load(point)
+        return traj
+    traj = serve(hop_request(mu, seed), None, log=lambda _text: None).trajectory
+    cache.mkdir(parents=True, exist_ok=True)
+    traj.save(file)
+    traj.point.save(point)
+    return traj
+
+
+def hop_cases(seeds: list[int], cache: Path | None = None
+              ) -> list[tuple[str, PlanRequest, Library, float | None]]:
+    """The hop on mu 0.2, 0.5 and 1.0 from the same seed's hop on another mu. The library
+    hops are solved here from their random seeds, or read from ``cache`` (random_hop) when it
+    holds them: a paired comparison of two
+    commits then plans the same cases from the same neighbours."""
     cases = []
     for seed in seeds:
-        def hop(mu: float, seed: int = seed) -> PlanRequest:
-            return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=50,
-                               seeds=[seed], max_seed_attempts=1)
-
         solved = {}
         for mu in (0.2, 0.5, 1.0):
+            if cache is not None:
+                solved[mu] = random_hop(mu, seed, cache)
+                continue
             t0 = time.monotonic()
-            traj = serve(hop(mu), None, log=lambda _text: None).trajectory
-            solved[mu] = (traj, time.monotonic() - t0)
+            traj = serve(hop_request(mu, seed), None, log=lambda _text: None).trajectory
+            solved[mu] = traj
             print(json.dumps({"case": f"hop_mu{mu}_random_seed{seed}",
-                              "wall_s": round(solved[mu][1], 1),
+                              "wall_s": round(time.monotonic() - t0, 1),
                               "iterations": sum(int(s.iterations) for s in traj.stages),
                               "J": round(float(traj.stages[-1].objective), 4)}), flush=True)
         for target, source in ((0.2, 1.0), (1.0, 0.2), (0.5, 0.2), (0.5, 1.0)):
             lib = Library(tempfile.mkdtemp(prefix="neighbours-"))
-            record(lib, solved[source][0], hop(source))
-            cases.append((f"hop_mu{target}_from_mu{source}_seed{seed}", hop(target), lib,
-                          float(solved[target][0].stages[-1].objective)))
+            record(lib, solved[source], hop_request(source, seed))
+            cases.append((f"hop_mu{target}_from_mu{source}_seed{seed}", hop_request(target, seed),
+                          lib, float(solved[target].stages[-1].objective)))
     return cases
 
 
@@ -205,7 +232,7 @@ def main() -> None:
     rule = NeighbourRule.load({"multipliers": True}) if args.multipliers else None
     cases = {"turns": lambda: turn_cases(args.only, args.points),
              "steady": lambda: steady_cases(args.only, args.points),
-             "hop": lambda: hop_cases(args.seeds)}[args.kind]()
+             "hop": lambda: hop_cases(args.seeds, args.points)}[args.kind]()
     for name, request, lib, reference in cases:
         row = plan_case(name, request, lib, reference, rule=rule)
         line = json.dumps(row, default=str)

@@ -29,8 +29,7 @@ from typing import Any
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from bench.neighbour_starts import RUNS, problem_of
-from bench.probes.neighbour_entry import hop_request, random_hop
+from bench.neighbour_starts import RUNS, hop_request, problem_of, random_hop
 from traj_gen.planning.planner import NeighbourStart, plan
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import Trajectory

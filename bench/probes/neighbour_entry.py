@@ -40,7 +40,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pyomo.environ as pe
 
-from bench.neighbour_starts import turn_cases
+from bench.neighbour_starts import hop_request, random_hop, turn_cases
 from traj_gen.io.library import Library
 from traj_gen.optimize.backends import ModelIndex, get_backend
 from traj_gen.optimize.contact import gap_node
@@ -60,32 +60,11 @@ from traj_gen.planning.planner import (
 from traj_gen.planning.prerequisites import record
 from traj_gen.planning.serve import _starts, serve
 from traj_gen.request import PlanRequest
-from traj_gen.trajectory import SolverPoint, Trajectory
+from traj_gen.trajectory import Trajectory
 
 VARIANTS = ("base", "monotone", "lbfgs", "enter1e-2", "fixed-contact")
 GAP_M, FORCE_BW = 1e-3, 1e-3  # fixed-contact: a mode is taken as clear beyond these
 PAIRS = ((0.2, 1.0), (1.0, 0.2), (0.5, 0.2), (0.5, 1.0))  # (request mu, neighbour mu)
-
-
-def hop_request(mu: float, seed: int) -> PlanRequest:
-    """The benchmark's monopod hop at N = 50 on ``mu``, one seed."""
-    return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=50, seeds=[seed],
-                       max_seed_attempts=1)
-
-
-def random_hop(mu: float, seed: int, cache: Path) -> Trajectory:
-    """That hop solved from its random seed, with its solver point, kept in ``cache``."""
-    file = cache / f"hop_mu{mu}_seed{seed}.npz"
-    point = file.with_name(file.name + ".point.npz")
-    if file.is_file() and point.is_file():
-        traj = Trajectory.load(file)
-        traj.point = SolverPoint.load(point)
-        return traj
-    traj = serve(hop_request(mu, seed), None, log=lambda _text: None).trajectory
-    cache.mkdir(parents=True, exist_ok=True)
-    traj.save(file)
-    traj.point.save(point)
-    return traj
 
 
 def _variant(name: str) -> tuple[PlannerSettings, float]:
