@@ -401,6 +401,14 @@ class _Turn:
         """``job`` was ended at the time limit: its attempt, as the ladder records one."""
         beat = self.running(job)
         done = self.seen[job.index]
+        if beat is None and done and not done[-1].success:
+            # Its ladder had ended at that stage; the child was ended before it answered.
+            last = done[-1]
+            job.outcome = Outcome("failed", (
+                "", [_attempt(job.seed, [*done],
+                              f"seed {job.seed}: stage {last.index} ended '{last.status}'; "
+                              "its solver process was ended at the time limit")], {}, {}))
+            return
         index = beat.stage if beat is not None else (done[-1].index + 1 if done else 0)
         eps = beat.eps if beat is not None else math.nan
         where = f"during stage {index}" + ("" if beat is None else f" (eps = {eps:g})")
