@@ -114,15 +114,32 @@ def plan_case(name: str, request: PlanRequest, lib: Library, reference: float | 
             "note": served.note, "load": os.getloadavg()[0]}
 
 
+def cached(file: Path) -> Trajectory | None:
+    """The trajectory ``keep`` put in ``file``, with its solver point; None if not there."""
+    point = file.with_suffix(".point.npz")  # beside it, as the library keeps one
+    if not (file.is_file() and point.is_file()):
+        return None
+    traj = Trajectory.load(file)
+    traj.point = SolverPoint.load(point)
+    return traj
+
+
+def keep(traj: Trajectory, file: Path) -> Trajectory:
+    """``traj`` and its solver point saved to ``file`` (and its .point.npz), for ``cached``."""
+    file.parent.mkdir(parents=True, exist_ok=True)
+    traj.save(file)
+    traj.point.save(file.with_suffix(".point.npz"))
+    return traj
+
+
 def with_point(name: str, traj: Trajectory, cache: Path | None) -> Trajectory:
     """``traj`` planned again from itself, with its solver point (--points), from ``cache``
     when an earlier run kept it there; ``traj`` itself without a cache."""
     if cache is None:
         return traj
-    file, point_file = cache / f"{name}.npz", cache / f"{name}.point.npz"
-    if file.is_file() and point_file.is_file():
-        kept = Trajectory.load(file)
-        kept.point = SolverPoint.load(point_file)
+    file = cache / f"{name}.npz"
+    kept = cached(file)
+    if kept is not None:
         return kept
     t0 = time.monotonic()
     try:
@@ -135,10 +152,7 @@ def with_point(name: str, traj: Trajectory, cache: Path | None) -> Trajectory:
                       "J_committed": round(float(traj.stages[-1].objective), 3),
                       "J": round(float(again.stages[-1].objective), 3),
                       "verified": bool(again.verification.get("passed"))}), flush=True)
-    cache.mkdir(parents=True, exist_ok=True)
-    again.save(file)
-    again.point.save(point_file)
-    return again
+    return keep(again, file)
 
 
 def turn_cases(only: list[str], cache: Path | None = None
@@ -180,24 +194,18 @@ def hop_request(mu: float, seed: int) -> PlanRequest:
 def random_hop(mu: float, seed: int, cache: Path) -> Trajectory:
     """That hop solved from its random seed, with its solver point, kept in ``cache``."""
     file = cache / f"hop_mu{mu}_seed{seed}.npz"
-    point = file.with_name(file.name + ".point.npz")
-    if file.is_file() and point.is_file():
-        traj = Trajectory.load(file)
-        traj.point = SolverPoint.load(point)
-        return traj
-    traj = serve(hop_request(mu, seed), None, log=lambda _text: None).trajectory
-    cache.mkdir(parents=True, exist_ok=True)
-    traj.save(file)
-    traj.point.save(point)
-    return traj
+    kept = cached(file)
+    if kept is not None:
+        return kept
+    return keep(serve(hop_request(mu, seed), None, log=lambda _text: None).trajectory, file)
 
 
 def hop_cases(seeds: list[int], cache: Path | None = None
               ) -> list[tuple[str, PlanRequest, Library, float | None]]:
     """The hop on mu 0.2, 0.5 and 1.0 from the same seed's hop on another mu. The library
     hops are solved here from their random seeds, or read from ``cache`` (random_hop) when it
-    holds them: a paired comparison of two
-    commits then plans the same cases from the same neighbours."""
+    holds them: a paired comparison of two commits then plans the same cases from the same
+    neighbours."""
     cases = []
     for seed in seeds:
         solved = {}
