@@ -66,6 +66,8 @@ def _context() -> Any:
     """The fork server's context. The server is started by the first child and inherits this
     process's environment then, which the thread settings are put into first."""
     use_one_blas_thread()
+    if "forkserver" not in mp.get_all_start_methods():  # Windows: a new interpreter a child
+        return mp.get_context("spawn")
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(list(PRELOAD))
     return ctx
