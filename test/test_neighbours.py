@@ -179,14 +179,11 @@ def test_a_far_request_is_reached_in_recorded_steps(library_with_a_hop):
 
 def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_beside_it_and_says_so(
         library_with_a_hop, tmp_path):
-    from traj_gen.optimize.settings import solver_settings
-    from traj_gen.planning.planner import merge_settings
     from traj_gen.planning.serve import serve
 
     lib, _first = library_with_a_hop
     # One iteration cannot solve the last stage: the start fails as a real one does.
-    ladder = merge_settings(solver_settings()["ladder"],
-                            {"stage_options": {"neighbour": {"max_iter": 1}}})
+    ladder = {"stage_options": {"neighbour": {"max_iter": 1}}}
     told = []
     served = serve(_hop(mu=0.3), lib, log=lambda _text: None,
                    solver_overrides={"ladder": ladder},

@@ -372,3 +372,17 @@ def test_a_retry_that_slows_down_is_rescued_with_its_rescue_options(robot):
                for o in third)
     with pytest.raises(ValueError, match="rescue_options"):
         LadderConfig.from_dict({"rescue_options": {"warm": {}}})
+
+
+def test_settings_overrides_change_only_the_settings_they_name():
+    from traj_gen.planning.planner import PlannerSettings
+
+    base = PlannerSettings.load(robot="monopod")
+    tight = PlannerSettings.load({"ladder": {"tol": 1e-8,
+                                             "stage_options": {"final": {"tol": 1e-9}}}},
+                                 robot="monopod")
+    assert tight.ladder.tol == 1e-8 and tight.ladder.stage_options["final"]["tol"] == 1e-9
+    # the rest of the ladder is the configured one, not a default
+    assert tight.ladder.ipopt_extra == base.ladder.ipopt_extra
+    assert tight.ladder.stage_options["neighbour"] == base.ladder.stage_options["neighbour"]
+    assert tight.ladder.max_iter_first == base.ladder.max_iter_first

@@ -18,8 +18,7 @@ import time
 import yaml
 
 from bench.neighbour_starts import problem_of
-from traj_gen.optimize.settings import solver_settings
-from traj_gen.planning.planner import NeighbourStart, PlannerSettings, merge_settings, plan
+from traj_gen.planning.planner import NeighbourStart, PlannerSettings, plan
 from traj_gen.planning.progress import stage_printer
 from traj_gen.trajectory import StageStats, Trajectory
 
@@ -47,8 +46,7 @@ def main() -> None:
         done["ladder"] = done["ladder"] or not stage.success \
             or stage.eps <= request.final_eps * (1 + 1e-9)
 
-    ladder = merge_settings(solver_settings()["ladder"],
-                            {"stage_options": {"neighbour": yaml.safe_load(args.options)}})
+    ladder = {"stage_options": {"neighbour": yaml.safe_load(args.options)}}
     settings = PlannerSettings.load({"ladder": ladder}, robot=request.robot, task=request.task)
     try:
         out = plan(request, progress=progress, should_stop=lambda: done["ladder"],

@@ -95,12 +95,12 @@ class PlannerSettings:
     @classmethod
     def load(cls, overrides: dict[str, Any] | None = None, robot: str | None = None,
              task: str | None = None) -> PlannerSettings:
-        """config/solver.yaml with ``overrides`` over its top-level sections; for ``robot``,
+        """config/solver.yaml with ``overrides`` merged in, key by key (``{"ladder": {"tol":
+        1e-8}}`` changes that one setting and keeps the rest of the ladder); for ``robot``,
         its ``robots.<robot>.ladder`` and ``.seeding`` sections are merged over the ladder
         and the seeding, then for ``task`` its ``tasks.<task>`` ones (a setting measured to
         help one robot or task and hurt another lives there, not in the defaults)."""
-        data = solver_settings()
-        data.update(overrides or {})
+        data = merge_settings(solver_settings(), overrides or {})
         ladder = dict(data.get("ladder") or {})
         seeding = dict(data.get("seeding") or {})
         for group, name in (("robots", robot), ("tasks", task)):
