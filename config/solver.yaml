@@ -61,6 +61,12 @@ ladder:
       warm_start_init_point: "yes"  # max_iter (1500) cold; biped 45 -> 52.5 deg turn,
       warm_start_bound_push: 1.0e-6  # N = 100: 345 iterations, J 82.84. 2026-12-24,
       warm_start_slack_bound_push: 1.0e-6  # docs/benchmarks.md "Neighbour starts"
+      mu_max: 1.0e-2         # the adaptive barrier may not climb back above 1e-2 (it reached
+                             # 28 from a mu 1.0 hop at mu 0.2). Monopod N=50, 8 cases of
+                             # 2 seeds: 2557 -> 2139 iterations, median 299 -> 239, J equal in
+                             # 6, +7.7 % and +0.6 % in 2; biped steady 1.5 / 3 m/s N=100: 197
+                             # -> 127 and 149 -> 143, J -0.4 % and equal. The turn's stage is
+                             # monotone, where Ipopt has no use for it. Findings, 2026-12-24
   fallback_options:          # the retry of a failed first solve (cold, same start)
     initialize: {mu_strategy: monotone}  # biped N=100 stage 0, seed 0: 510 iterations, where
                              # adaptive drove mu to 1e5 and took 741 iterations of 1.3-1.8 s
