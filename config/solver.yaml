@@ -65,8 +65,9 @@ ladder:
                              # 28 from a mu 1.0 hop at mu 0.2). Monopod N=50, 8 cases of
                              # 2 seeds: 2557 -> 2139 iterations, median 299 -> 239, J equal in
                              # 6, +7.7 % and +0.6 % in 2; biped steady 1.5 / 3 m/s N=100: 197
-                             # -> 127 and 149 -> 143, J -0.4 % and equal. The turn's stage is
-                             # monotone, where Ipopt has no use for it. Findings, 2026-12-24
+                             # -> 127 and 149 -> 143, J -0.4 % and equal. Adaptive only: the
+                             # turn's neighbour stage is made adaptive (tasks.turn). Findings,
+                             # 2026-12-24
   fallback_options:          # the retry of a failed first solve (cold, same start)
     initialize: {mu_strategy: monotone}  # biped N=100 stage 0, seed 0: 510 iterations, where
                              # adaptive drove mu to 1e5 and took 741 iterations of 1.3-1.8 s
@@ -124,6 +125,11 @@ tasks:
                              # 750 -> 510 s (2032 -> 1451 it, J 246.7 -> 86.0). Not global: on
                              # the monopod N=50, 4 cases x 2 seeds, median 42.8 -> 66.8 s,
                              # iterations +22 %. bench/findings.md, 2026-12-19
+        neighbour:           # but the stage from a solved neighbour adaptive (under the
+          mu_strategy: adaptive  # neighbour cap mu_max 1e-2). Leave-one-out turns N=100, 5
+                             # cases: wall 724 -> 496 s (median 105 -> 82 s), final-solve
+                             # iterations lower in 3 (left 90 444 -> 169), higher in 2; J lower
+                             # in 2 (-26 %, -6 %), within 0.4 % in 3. Findings, 2026-12-24
       fallback_options:      # The steady state (146/49 vs 436/203 iterations) and deceleration
         initialize: {mu_strategy: adaptive, hessian_approximation: exact}  # (200 vs 390) keep
                              # adaptive; acceleration is even (408 vs 432). bench/findings.md,
