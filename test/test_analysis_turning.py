@@ -176,3 +176,17 @@ def test_a_stitched_turn_is_measured_over_its_turn_segment_only():
     assert window[0] <= stitched["undershoot_time"] <= window[1]
     drawn = heading_figure(whole).axes[0].get_lines()[0].get_xdata()
     assert drawn.min() >= window[0] - 1e-9  # the figure spans the turn segment
+
+
+def test_heading_swing_is_measured_from_the_first_sample():
+    # A steady period that yaws 30 deg right and 5 deg left of its apex heading (20 deg) and
+    # returns to it: the swing is (-30, +5) deg, whatever the apex heading.
+    from types import SimpleNamespace
+
+    from traj_gen.analysis.turning import heading_swing
+
+    psi = piecewise(T, [0, 0.2, 0.6, 1.0], [20, 25, -10, 20])
+    traj = SimpleNamespace(coordinate=lambda name: psi)
+    low, high = heading_swing(traj)
+    assert np.rad2deg(low) == pytest.approx(-30.0)
+    assert np.rad2deg(high) == pytest.approx(5.0)

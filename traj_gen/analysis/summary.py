@@ -112,6 +112,9 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
         p = gait.periodicity(traj.q, traj.dq, traj.coordinates)
         out["periodicity"] = {"q_gap": p.q_gap, "dq_gap": p.dq_gap, "worst_q": p.worst_q,
                               "worst_dq": p.worst_dq, "closure": p.closure}
+        low, high = turning.heading_swing(traj)
+        out["heading_swing"] = {"min_deg": float(np.rad2deg(low)),
+                                "max_deg": float(np.rad2deg(high))}
     if "foot_load" in chosen:
         out["foot_load"] = foot_load.foot_load_summary(traj, robot)
         extras = (traj.request or {}).get("extras") or {}

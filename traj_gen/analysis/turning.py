@@ -155,6 +155,16 @@ def trajectory_headings(traj: Any, min_speed: float = DEFAULT_MIN_SPEED,
             path_heading(traj.dq[:, ix], traj.dq[:, iy], min_speed))
 
 
+def heading_swing(traj: Any) -> tuple[float, float]:
+    """The least and the greatest system heading of a Trajectory relative to its first sample
+    (rad): how far the trunk yaws either way over a steady period from its apex. A turn that
+    starts and ends at that apex inherits the swing, so a gait that swings right by 40 deg lets
+    a right turn overshoot by as much (docs/analysis.md, "Heading swing")."""
+    rel = system_heading(traj.coordinate("psi"))
+    rel = rel - rel[0]
+    return float(rel.min()), float(rel.max())
+
+
 def turn_window(traj: Any) -> tuple[float, float] | None:
     """The [start, end] time (s) of the turn segment(s) of a stitched trajectory (its
     request's ``segments`` and ``segment_times``, traj_gen.stitch); None for any other
