@@ -76,6 +76,9 @@ def test_presets_load(path):
     if req.task == "steady-state":
         validate_request(req)
         assert exp.prerequisites(req) == []
+    elif "apex_from" in req.extras:  # a named gait's apex, a committed seed: nothing to resolve
+        assert exp.prerequisites(req) == []
+        assert (PRESET_DIR.parents[1] / req.extras["apex_from"]).is_file()
     else:
         (pre,) = exp.prerequisites(req)
         assert pre.task == "steady-state" and pre.target_speed == req.target_speed
