@@ -1,8 +1,8 @@
 # A test of why the mu 1.0 right turns overshoot 32-49 deg against the thesis's 16.23-24.65
 # (issue: "the 60 deg overshoot"): every steady gait swings its trunk yaw one way, to the right,
 # between apexes, and the gait these turns start and end at (biped_steady_2ms_two_footed_mu1
-# seed 2, J 5.23) by 42.8 deg. The right turns' overshoot peaks 0.13-0.15 s before their end,
-# where that gait's swing peaks (0.14 s before its apex). The same 45 deg right turn as
+# seed 2, J 5.23) by 42.8 deg. The right turns' overshoot peaks 0.065-0.165 s before their
+# end in 14 of 18 seeds, where that gait's swing peaks (0.14 s before its apex). The same 45 deg right turn as
 # biped_turn_right45_2ms_mu1, from the apex of that preset's seed 3 (J 7.80, both feet loaded),
 # whose swing is 10.7 deg. If the overshoot is the gait's own swing, it is smaller from here.
 # apex_from is read relative to the working directory: run it from the repository's root.

@@ -2,9 +2,9 @@
 
 Always: durations and shares of contact, flight and slip (per foot and for the robot), gait
 class, speeds, Froude number, acceleration rates, and the solver's own contact/slip flags for
-comparison. Depending on the task: heading overshoot/undershoot (turns), periodicity and the
-feet's loads in their Figure 5.2 windows (steady state), the sliding-mass fit (stitched
-long-horizon trajectories).
+comparison. Depending on the task: heading overshoot/undershoot (turns), periodicity, the
+heading swing from the apex and the feet's loads in their Figure 5.2 windows (steady
+state), the sliding-mass fit (stitched long-horizon trajectories).
 """
 
 from __future__ import annotations

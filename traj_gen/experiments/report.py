@@ -194,10 +194,11 @@ def _stats_table(sums: dict[int, dict], ref: dict[str, Any], is_turn: bool) -> l
         lines.append(f"| two-footed seeds (each foot >= {_fmt(100 * loaded[0]['min_share'], 0)}"
                      f" % of m g T) | {two} of {len(loaded)} | | | - | |")
     swings = [s["heading_swing"] for s in sums.values() if "heading_swing" in s]
-    for side in ("min", "max") if swings else ():
-        mean, _, std = _stats([sw[f"{side}_deg"] for sw in swings])
-        lines.append(f"| system heading swing from the apex, {side} [deg] | {_fmt(mean)} | | "
-                     f"{_fmt(std)} | - | |")
+    if swings:
+        for side in ("min", "max"):
+            mean, _, std = _stats([sw[f"{side}_deg"] for sw in swings])
+            lines.append(f"| system heading swing from the apex, {side} [deg] | {_fmt(mean)} "
+                         f"| | {_fmt(std)} | - | |")
     if is_turn:
         for which, key, tref in (("system", "overshoot_deg", "overshoot_deg"),
                                  ("system", "undershoot_deg", "undershoot_deg")):
