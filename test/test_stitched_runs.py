@@ -66,3 +66,31 @@ def test_a_folder_without_a_solved_seed_is_named(tmp_path: Path):
     assert exc.value.field == "segments"
     with pytest.raises(InvalidRequest, match=r"no results\.json"):
         optimum_of(tmp_path)
+
+
+def test_speed_profiles_take_each_horizon_without_a_turn(tmp_path: Path):
+    """Figures 5.6-5.7 and their table: the committed 2 m/s horizons, of which only the one
+    without a turn qualifies; its rates are the acceleration's and deceleration's own."""
+    from traj_gen.analysis.speed import net_rate, trajectory_speed
+    from traj_gen.experiments.report import thesis_reference
+    from traj_gen.experiments.speed_profiles import load_horizon, speed_profiles_section
+
+    with_turn, no_turn = RUNS / "biped_long_horizon_2ms", RUNS / "biped_long_horizon_2ms_no_turn"
+    assert load_horizon(with_turn) is None
+    horizon = load_horizon(no_turn)
+    assert horizon is not None and (horizon.speed, horizon.mu) == (2.0, 0.2)
+    ends = [Trajectory.load(optimum_of(RUNS / name)[0]) for name in
+            ("biped_accel_2ms", "biped_decel_2ms")]
+    rates = [net_rate(t.t, trajectory_speed(t)) for t in ends]
+    assert horizon.rate(0) == pytest.approx(rates[0], abs=1e-9)
+    assert horizon.rate(len(horizon.bounds) - 2) == pytest.approx(rates[1], abs=1e-9)
+    assert horizon.bounds[-1] == pytest.approx(horizon.t[-1])
+
+    page = tmp_path / "page.md"
+    lines = speed_profiles_section([with_turn, no_turn], page, thesis_reference())
+    rows = [line for line in lines if line.startswith("| biped_long_horizon")]
+    assert [row.split(" | ")[0] for row in rows] == ["| biped_long_horizon_2ms_no_turn"]
+    assert f"| {rates[0]:.2f} |" in rows[0] and f"| {-rates[1]:.2f} |" in rows[0]
+    for name in ("figure_5_6.png", "figure_5_7.png"):
+        assert (tmp_path / "page_figures" / "speed_profiles" / name).is_file()
+    assert speed_profiles_section([with_turn], page, thesis_reference()) == []

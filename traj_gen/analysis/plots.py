@@ -7,6 +7,8 @@ no display needed), so they are safe to call from any thread or a headless test 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -148,6 +150,32 @@ def plot_speed(traj: Any, path: str | Path, *, fit: bool = True,
     ax.set_xlabel("time [s]")
     ax.set_ylabel("speed [m/s]")
     ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+@dataclass(frozen=True)
+class SpeedCurve:
+    """One line of plot_speed_profiles: times (s), speeds (m/s), its legend and line style."""
+
+    t: np.ndarray
+    v: np.ndarray
+    label: str
+    style: str = "-"
+
+
+def plot_speed_profiles(panels: Sequence[tuple[str, Sequence[SpeedCurve]]],
+                        path: str | Path) -> Path:
+    """Horizontal base speed vs time of several trajectories, one panel per (title,
+    curves) and one line per curve (Figures 5.6 and 5.7: a speed each, on each surface)."""
+    fig = _figure(6.0 * len(panels), 3.6)
+    for ax, (title, curves) in zip(fig.subplots(1, len(panels), squeeze=False)[0], panels,
+                                   strict=True):
+        for curve in curves:
+            ax.plot(curve.t, curve.v, lw=1.2, label=curve.label, ls=curve.style)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("speed [m/s]")
+        ax.legend(fontsize=7)
     return _save(fig, path)
 
 

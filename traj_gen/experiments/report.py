@@ -593,12 +593,14 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
              "speed > 0.05 m/s). Thesis numbers: config/thesis_reference.yaml. The thesis "
              "prints its variance rows in ms without saying whether they are variances or "
              "standard deviations; both are given here.", ""]
+    from traj_gen.experiments.speed_profiles import speed_profiles_section
     from traj_gen.experiments.stitched_runs import INDEX
 
-    loaded, sections = [], []
+    loaded, sections, stitched = [], [], []
     for folder in folders:
         if (Path(folder) / INDEX).is_file():
             sections += stitched_section(folder, out_md)
+            stitched.append(folder)
             continue
         index = load_results(folder)
         robot_name = index["request"]["robot"]
@@ -607,6 +609,7 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
         loaded.append((index, sums))
         sections += experiment_section(folder, index, sums, out_md, robot, plots, refs)
     lines += side_by_side(loaded, refs) + friction_table(loaded, refs) \
-        + figure_5_4(loaded, refs) + sections
+        + figure_5_4(loaded, refs) \
+        + speed_profiles_section(stitched, out_md, refs, plots=plots) + sections
     out_md.write_text("\n".join(lines).rstrip() + "\n")
     return out_md
