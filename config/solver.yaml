@@ -6,6 +6,8 @@ ladder:
   final_eps: 1.0e-4          # overridden by the request's final_eps
   torque_switch_eps: 1.0     # J_time while eps > this, then J_torque with the time cap
   time_cap_factor: 2.0       # (3.39): sum h <= factor * duration of the previous stage
+  time_cap_from: previous    # T_max: the previous stage's duration (3.39 literally) or
+                             # time_stage, the last J_time stage's, held (docs/formulation.md)
   tol: 1.0e-6                # Ipopt tol (thesis Chapter 4); intermediate stages: stage_options
   mu_strategy: adaptive      # monopod N=50 stage 0: 32/32 iterations (seeds 0/1) vs monotone's
                              # 94/347; biped N=30: 128 vs 234. It degenerates on the biped at

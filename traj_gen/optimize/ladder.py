@@ -5,9 +5,10 @@ Schedule: eps = eps_start (1000) with J_initialize, then J_time while eps > torq
 (1), then J_torque with the time cap (3.39) once eps <= 1; eps divided by ``factor`` (10) per
 stage down to ``final_eps`` (the last stage is exactly final_eps). The cap is
 ``time_cap_factor`` (2) times T_max, the duration of the previous stage's solution (the
-thesis's "previous iteration", literally). Taking T_max from the last minimum-time stage
-instead was measured to fail: at eps >= 10 contact is barely enforced, so that duration is
-unphysically short and the cap then makes the torque stages (nearly) infeasible.
+thesis's "previous iteration", literally: ``time_cap_from: previous``), so the cap may grow
+by the factor at every torque stage. ``time_cap_from: time_stage`` holds T_max at the last
+minimum-time stage's duration instead, for every torque stage: a reading to test the
+previous one against (docs/formulation.md, "Costs and the schedule").
 
 Warm start: every stage starts from the previous stage's primal point. Multipliers are
 passed too when the policy for that stage's objective says so (``warm_multipliers``; its
@@ -105,6 +106,7 @@ class LadderConfig:
     final_eps: float = 1e-4
     torque_switch_eps: float = 1.0
     time_cap_factor: float = 2.0
+    time_cap_from: str = "previous"  # T_max of (3.39): "previous" stage | last "time_stage"
     tol: float = 1e-6
     mu_strategy: str | None = "adaptive"
     max_iter_first: int = 3000
@@ -155,6 +157,9 @@ class LadderConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown ladder options {unknown}")
+        if data.get("time_cap_from", "previous") not in TIME_CAP_FROM:
+            raise ValueError(f"ladder.time_cap_from: allowed {list(TIME_CAP_FROM)}, got "
+                             f"{data['time_cap_from']!r}")
         for key, allowed in (("stage_options", STAGE_KINDS), ("fallback_options", OBJECTIVES),
                              ("rescue_options", OBJECTIVES),
                              ("warm_multipliers", (*OBJECTIVES, "final"))):
@@ -196,6 +201,7 @@ class LadderConfig:
 
 
 STAGE_KINDS = ("initialize", "time", "torque", "final", "takeover", "neighbour")
+TIME_CAP_FROM = ("previous", "time_stage")
 
 
 def schedule(cfg: LadderConfig) -> list[Stage]:
@@ -418,7 +424,8 @@ def run_ladder(problem: Any, backend: Any, cfg: LadderConfig, *,
                    f"ended '{s.status}'{said} with violation {cv:.2e}")
             return LadderResult(stats, False, msg, fallbacks)
         warm = res.warm if st.pass_multipliers else None
-        t_max = problem.duration()
+        if cfg.time_cap_from == "previous" or st.objective != "torque":
+            t_max = problem.duration()
         if on_state is not None:
             on_state(LadderState(list(stats), warm, t_max, fallbacks, list(earlier)))
     return LadderResult(stats, True, "", fallbacks, warm)

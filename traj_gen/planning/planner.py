@@ -410,7 +410,10 @@ class _StageSaver:
 
 def settings_record(cfg: LadderConfig, settings: PlannerSettings) -> dict[str, Any]:
     """The settings that choose a seed's path through the ladder (a checkpoint's key)."""
-    return {"ladder": asdict(cfg), "seeding": settings.seeding,
+    ladder = asdict(cfg)
+    if ladder["time_cap_from"] == "previous":  # keeps the checkpoints from before the option
+        del ladder["time_cap_from"]
+    return {"ladder": ladder, "seeding": settings.seeding,
             "rate_range": settings.rate_range, "seeded_ladder": settings.seeded_ladder,
             "coarse": asdict(settings.coarse)}
 
