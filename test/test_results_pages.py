@@ -164,6 +164,36 @@ def test_turn_durations_respect_the_friction_limit():
                                                        abs=0.006)
 
 
+def test_committed_turns_keep_the_time_cap_and_the_page_prints_their_durations():
+    """Every torque stage of a committed turn lasts at most 2 T_max, T_max its previous
+    stage's duration (3.39); the page's time-cap table prints the seeds' final durations
+    and how many first torque stages ended at their cap."""
+    from traj_gen.analysis.time_cap import time_cap_use
+
+    text = (RESULTS / "chapter5-6.md").read_text()
+    table = text.split("## The time cap and the turns' durations\n", 1)[1].split("\n## ", 1)[0]
+    for folder in sorted((RESULTS / "chapter5-6_runs").glob("biped_turn_*")):
+        if not (folder / "results.json").is_file():
+            continue
+        index = json.loads((folder / "results.json").read_text())
+        uses = [time_cap_use(Trajectory.load(folder / r["file"]))
+                for r in index["seeds"] if r["success"]]
+        uses = [u for u in uses if u is not None]
+        if not uses:
+            continue
+        for use in uses:
+            d = use.stage_durations
+            for k, name in enumerate(use.objectives):
+                if name == "torque":
+                    assert d[k] <= 2 * d[k - 1] * (1 + 1e-6), (folder.name, k)
+        row = next(line for line in table.splitlines()
+                   if line.startswith(f"| {folder.name} | "))
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert cells[5] == f"{sum(u.first_torque_at_cap for u in uses)} of {len(uses)}"
+        assert float(cells[6].split()[0]) == pytest.approx(
+            1e3 * sum(u.final for u in uses) / len(uses), abs=0.006)
+
+
 def test_side_by_side_counts_its_own_cells_per_surface():
     """Each surface's count of cells within 25 % is what its table shows: the cells with a
     thesis value in brackets, not bold, over the counted columns."""

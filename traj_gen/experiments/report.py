@@ -77,6 +77,7 @@ def _seeding_mix(sums: dict[int, dict]) -> str:
 def summaries(folder: str | Path, index: dict[str, Any], robot: Any) -> dict[int, dict]:
     """summarize() of every successful seed's trajectory, by seed."""
     from traj_gen.analysis import summarize, turning
+    from traj_gen.analysis.time_cap import time_cap_use
     from traj_gen.trajectory import Trajectory
 
     out = {}
@@ -85,6 +86,9 @@ def summaries(folder: str | Path, index: dict[str, Any], robot: Any) -> dict[int
             traj = Trajectory.load(Path(folder) / rec["file"])
             s = summarize(traj, robot)
             s["seeding"] = seeding_of(traj)
+            cap = time_cap_use(traj)
+            if cap is not None:
+                s["time_cap"] = cap.as_dict()
             if "turn_system" in s:
                 # analysis.turning reads request["turn_angle"] as psi *increasing*; our turns
                 # are positive to the right (psi decreasing, tasks/turn.py). The final heading
@@ -417,6 +421,42 @@ def friction_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
     return [*lines, ""]
 
 
+def time_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
+                   refs: dict[str, Any]) -> list[str]:
+    """The turns' durations through the ladder (analysis.time_cap): the last minimum-time
+    stage's, the first torque stage's against its cap, the final one, and the thesis's
+    duration over our minimum-time stage's."""
+    turns = [(i, s) for i, s in loaded if i["request"].get("task") == "turn"
+             and any("time_cap" in x for x in s.values())]
+    if not turns:
+        return []
+    lines = ["## The time cap and the turns' durations", "",
+             "The minimum-time stages (J_time, eps 100 and 10) find the shortest turn the "
+             "relaxed problem allows; from eps 1 the torque stages may last up to 2 T_max, "
+             "T_max the previous stage's duration (3.39). A first torque stage that ends at "
+             "its cap (within 0.2 %) wanted a longer turn than the cap let it have, and the "
+             "cap grows with each stage after it (docs/analysis.md, \"The time cap\"). Times "
+             "in ms; \"stretch\": the final duration over the last minimum-time stage's.", "",
+             "| experiment | mu | seeds | last minimum-time stage | first torque stage | "
+             "seeds at its cap | final duration | stretch | thesis duration | thesis over "
+             "our minimum-time stage |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for index, sums in turns:
+        _, ref = _thesis_ref(index, refs)
+        caps = [s["time_cap"] for s in sums.values() if "time_cap" in s]
+        thesis = ref.get("duration_mean_ms")
+        over = [thesis / (1e3 * c["min_time"]) for c in caps] if thesis else []
+        lines.append(
+            f"| {index['experiment']} | {index['request']['mu']:g} | {len(caps)} | "
+            f"{_side_cell([1e3 * c['min_time'] for c in caps], None)} | "
+            f"{_side_cell([1e3 * c['first_torque'] for c in caps], None)} | "
+            f"{sum(c['first_torque_at_cap'] for c in caps)} of {len(caps)} | "
+            f"{_side_cell([1e3 * c['final'] for c in caps], None)} | "
+            f"{_side_cell([c['stretch'] for c in caps], None)} | "
+            f"{_fmt(thesis)} | {_side_cell(over, None) if over else '-'} |")
+    return [*lines, ""]
+
+
 def _swing_height(req: dict[str, Any]) -> float:
     from traj_gen.tasks.steady_state import SteadyStateParams
 
@@ -609,7 +649,7 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
         loaded.append((index, sums))
         sections += experiment_section(folder, index, sums, out_md, robot, plots, refs)
     lines += side_by_side(loaded, refs) + friction_table(loaded, refs) \
-        + figure_5_4(loaded, refs) \
+        + time_cap_table(loaded, refs) + figure_5_4(loaded, refs) \
         + speed_profiles_section(stitched, out_md, refs, plots=plots) + sections
     out_md.write_text("\n".join(lines).rstrip() + "\n")
     return out_md
