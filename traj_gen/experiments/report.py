@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -387,12 +388,23 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
     return lines
 
 
+def _turn_summaries(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
+                    refs: dict[str, Any], key: str
+                    ) -> Iterator[tuple[dict[str, Any], list[dict[str, Any]], Any]]:
+    """Per turn experiment with any: (its index, its seeds' ``key`` summaries, the thesis's
+    mean duration or None)."""
+    for index, sums in loaded:
+        items = [s[key] for s in sums.values() if key in s]
+        if items and index["request"].get("task") == "turn":
+            yield index, items, _thesis_ref(index, refs)[1].get("duration_mean_ms")
+
+
 def friction_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
                    refs: dict[str, Any]) -> list[str]:
     """The turns' durations against the shortest one friction allows (analysis.turning,
     the friction budget), and the mu the thesis's duration would need for the same
     momentum change."""
-    turns = [(i, s) for i, s in loaded if any("friction_budget" in x for x in s.values())]
+    turns = list(_turn_summaries(loaded, refs, "friction_budget"))
     if not turns:
         return []
     lines = ["## Turn durations against friction", "",
@@ -406,10 +418,7 @@ def friction_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
              "| experiment | mu | seeds | duration | friction-limited minimum T_min | "
              "friction used [% of mu J_z] | thesis duration | mu the thesis's duration needs |",
              "|---|---|---|---|---|---|---|---|"]
-    for index, sums in turns:
-        _, ref = _thesis_ref(index, refs)
-        budgets = [s["friction_budget"] for s in sums.values() if "friction_budget" in s]
-        thesis = ref.get("duration_mean_ms")
+    for index, budgets, thesis in turns:
         needs = [b["horizontal_impulse"] / (b["weight"] * 1e-3 * thesis) for b in budgets] \
             if thesis else []
         lines.append(
@@ -426,8 +435,7 @@ def time_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
     """The turns' durations through the ladder (analysis.time_cap): the last minimum-time
     stage's, the first torque stage's against its cap, the final one, and the thesis's
     duration over our minimum-time stage's."""
-    turns = [(i, s) for i, s in loaded if i["request"].get("task") == "turn"
-             and any("time_cap" in x for x in s.values())]
+    turns = list(_turn_summaries(loaded, refs, "time_cap"))
     if not turns:
         return []
     lines = ["## The time cap and the turns' durations", "",
@@ -441,10 +449,7 @@ def time_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
              "seeds at its cap | final duration | stretch | thesis duration | thesis over "
              "our minimum-time stage |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    for index, sums in turns:
-        _, ref = _thesis_ref(index, refs)
-        caps = [s["time_cap"] for s in sums.values() if "time_cap" in s]
-        thesis = ref.get("duration_mean_ms")
+    for index, caps, thesis in turns:
         over = [thesis / (1e3 * c["min_time"]) for c in caps] if thesis else []
         lines.append(
             f"| {index['experiment']} | {index['request']['mu']:g} | {len(caps)} | "
