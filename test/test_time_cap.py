@@ -11,6 +11,7 @@ import pytest
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+from traj_gen.analysis.time_cap import stage_durations
 from traj_gen.optimize.checkpoint import read_meta
 from traj_gen.optimize.ladder import LadderConfig
 from traj_gen.planning.planner import PlannerSettings, plan
@@ -38,7 +39,7 @@ def ladders(robot, tmp_path_factory):
                                         robot="monopod", task=REQUEST.task)
         path = tmp_path_factory.mktemp(cap_from) / "seed_0.checkpoint.npz"
         traj = plan(REQUEST, robot=robot, settings=settings, checkpoint=path)
-        durations = traj.extras["stage_history__step"].sum(axis=0)
+        durations = stage_durations(traj)
         out[cap_from] = (durations, read_meta(path)["t_max"], traj.verification["passed"])
     return out
 

@@ -25,6 +25,7 @@ from typing import Any
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+from traj_gen.analysis.time_cap import stage_durations
 from traj_gen.errors import SolveFailed
 from traj_gen.planning.planner import PlannerSettings, plan
 from traj_gen.request import PlanRequest
@@ -37,11 +38,6 @@ def committed_request(traj: Trajectory) -> PlanRequest:
     data = {k: v for k, v in traj.request.items() if k in fields}
     return PlanRequest.from_dict({**data, "seeds": [int(traj.request["seed_used"])],
                                   "max_seed_attempts": 1, "time_limit": 0.0})
-
-
-def stage_durations(traj: Trajectory) -> list[float]:
-    """Each stage's duration, s (the sum of its steps)."""
-    return [float(d) for d in traj.extras["stage_history__step"].sum(axis=0)]
 
 
 def replan(folder: Path, seed: int, checkpoints: Path | None) -> dict[str, Any]:

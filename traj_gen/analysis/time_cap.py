@@ -37,15 +37,20 @@ class TimeCapUse:
         return {**asdict(self), "stretch": self.stretch}
 
 
+def stage_durations(traj: Any) -> list[float] | None:
+    """Each stage's duration, s (the sum of its steps); None without a stage history."""
+    steps = (traj.extras or {}).get("stage_history__step")
+    return None if steps is None else [float(d) for d in np.asarray(steps).sum(axis=0)]
+
+
 def time_cap_use(traj: Any, factor: float = CAP_FACTOR) -> TimeCapUse | None:
     """The stage durations of ``traj`` and the cap's part in them; None when the trajectory
     keeps no stage history or its ladder has no J_time stage followed by a J_torque one
     (a neighbour start enters at the last stage)."""
-    steps = (traj.extras or {}).get("stage_history__step")
+    durations = stage_durations(traj)
     names = [s.objective_name for s in traj.stages]
-    if steps is None or np.shape(steps)[1] != len(names):
+    if durations is None or len(durations) != len(names):
         return None
-    durations = [float(d) for d in np.asarray(steps).sum(axis=0)]
     time_stages = [k for k, n in enumerate(names) if n == "time"]
     torque_stages = [k for k, n in enumerate(names) if n == "torque"]
     if not time_stages or not torque_stages or torque_stages[0] != time_stages[-1] + 1:
