@@ -11,6 +11,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from traj_gen.analysis.turning import trajectory_turn
@@ -220,3 +221,41 @@ def test_side_by_side_counts_its_own_cells_per_surface():
             column = [c for c in column if "(" in c and not c.startswith("-")]
             assert counts.get(name, (0, 0)) == (
                 sum(not c.startswith("**") for c in column), len(column)), name
+
+
+def test_committed_speed_changes_keep_their_friction_budget_and_the_page_prints_it():
+    """An acceleration or deceleration uses at most its friction budget (|J_xy| <= mu J_z)
+    and lasts at least T_min = |J_xy| / (mu m g) up to its change of vertical momentum; the
+    page's rate table prints the seeds' final durations, T_min and the thesis's rates
+    (Section 5.2.2) as durations of the same speed change."""
+    from traj_gen.analysis.kinematics import body_weight
+    from traj_gen.analysis.time_cap import time_cap_use
+    from traj_gen.analysis.turning import friction_budget
+
+    text = (RESULTS / "chapter5-6.md").read_text()
+    title = "## The time cap and the rates of acceleration and deceleration\n"
+    table = text.split(title, 1)[1].split("\n## ", 1)[0]
+    weight = body_weight(load_robot("biped"))
+    rates = {"acceleration": (1.12, 4.12), "deceleration": (1.13, 2.42)}
+    folders = [f for f in sorted((RESULTS / "chapter5-6_runs").glob("biped_*cel_*"))
+               if (f / "results.json").is_file()]
+    assert folders
+    for folder in folders:
+        index = json.loads((folder / "results.json").read_text())
+        solved = [Trajectory.load(folder / r["file"]) for r in index["seeds"] if r["success"]]
+        budgets = [friction_budget(t.node_times, t.grf, t.request["mu"], weight)
+                   for t in solved]
+        for b in budgets:
+            assert b.utilization <= 1 + 1e-4, folder.name
+            # from rest to an apex or back: the vertical momentum changes by at most m g 0.1 s
+            assert b.vertical_impulse == pytest.approx(weight * b.duration, abs=0.1 * weight)
+        finals = [time_cap_use(t).final for t in solved]
+        row = next(line for line in table.splitlines()
+                   if line.startswith(f"| {folder.name} | "))
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert float(cells[6].split()[0]) == pytest.approx(1e3 * np.mean(finals), abs=0.006)
+        assert float(cells[8].split()[0]) == pytest.approx(
+            1e3 * np.mean([b.min_duration for b in budgets]), abs=0.006)
+        low, high = rates[index["request"]["task"]]
+        speed = index["request"]["target_speed"]
+        assert cells[11] == f"{1e3 * speed / high:.0f}-{1e3 * speed / low:.0f}"

@@ -99,15 +99,15 @@ def summarize(traj: Any, robot: Any, *, mu: float | None = None,
             ratio, traj.slipping)
         finite = ratio[np.isfinite(ratio)]
         out["effective_friction_max"] = float(finite.max()) if finite.size else float("nan")
+        # every task: a turn's and a speed change's horizontal momentum come from friction
+        out["friction_budget"] = turning.friction_budget(
+            traj.node_times, traj.grf, mu, body_weight(robot)).as_dict()
     if "turn" in chosen:
         out["turn_system"] = turning.trajectory_turn(traj, which="system").as_dict()
         out["turn_path"] = turning.trajectory_turn(traj, which="path").as_dict()
         window = turning.turn_window(traj)
         if window is not None:  # a stitched trajectory: the turn segment the metrics span
             out["turn_window"] = list(window)
-        if mu is not None:
-            out["friction_budget"] = turning.friction_budget(
-                traj.node_times, traj.grf, mu, body_weight(robot)).as_dict()
     if "periodicity" in chosen:
         p = gait.periodicity(traj.q, traj.dq, traj.coordinates)
         out["periodicity"] = {"q_gap": p.q_gap, "dq_gap": p.dq_gap, "worst_q": p.worst_q,

@@ -388,15 +388,25 @@ def side_by_side(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
     return lines
 
 
+def _seeds_with(loaded: list[tuple[dict[str, Any], dict[int, dict]]], key: str,
+                tasks: tuple[str, ...]
+                ) -> Iterator[tuple[dict[str, Any], list[dict[str, Any]]]]:
+    """Per experiment of one of ``tasks`` with any: (its index, the summaries of its seeds
+    that have ``key``)."""
+    for index, sums in loaded:
+        seeds = [s for s in sums.values() if key in s]
+        if seeds and index["request"].get("task") in tasks:
+            yield index, seeds
+
+
 def _turn_summaries(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
                     refs: dict[str, Any], key: str
                     ) -> Iterator[tuple[dict[str, Any], list[dict[str, Any]], Any]]:
     """Per turn experiment with any: (its index, its seeds' ``key`` summaries, the thesis's
     mean duration or None)."""
-    for index, sums in loaded:
-        items = [s[key] for s in sums.values() if key in s]
-        if items and index["request"].get("task") == "turn":
-            yield index, items, _thesis_ref(index, refs)[1].get("duration_mean_ms")
+    for index, seeds in _seeds_with(loaded, key, ("turn",)):
+        yield (index, [s[key] for s in seeds],
+               _thesis_ref(index, refs)[1].get("duration_mean_ms"))
 
 
 def friction_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
@@ -459,6 +469,45 @@ def time_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
             f"{_side_cell([1e3 * c['final'] for c in caps], None)} | "
             f"{_side_cell([c['stretch'] for c in caps], None)} | "
             f"{_fmt(thesis)} | {_side_cell(over, None) if over else '-'} |")
+    return [*lines, ""]
+
+
+def rate_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
+                   refs: dict[str, Any]) -> list[str]:
+    """The accelerations' and decelerations' durations through the ladder, as the turns'
+    (time_cap_table), with their friction budget and the thesis's rates as durations of the
+    same speed change."""
+    rows = list(_seeds_with(loaded, "time_cap", ("acceleration", "deceleration")))
+    if not rows:
+        return []
+    lines = ["## The time cap and the rates of acceleration and deceleration", "",
+             "The same stages as the turns' above, for a speed change between rest and the "
+             "apex of a gait. The friction budget is the turns' too: the horizontal ground "
+             "impulse over mu m g is the shortest such change friction allows. The last "
+             "column is the thesis's range of rates (Section 5.2.2) as durations of the "
+             "experiment's speed change. Times in ms.", "",
+             "| experiment | mu | seeds | last minimum-time stage | first torque stage | "
+             "seeds at its cap | final duration | stretch | friction-limited minimum T_min "
+             "| friction used [% of mu J_z] | net rate [m/s^2] | the thesis's rates as "
+             "durations |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for index, seeds in rows:
+        caps = [s["time_cap"] for s in seeds]
+        budgets = [s["friction_budget"] for s in seeds if "friction_budget" in s]
+        rate = _rate_reference(index, refs)
+        speed = float(index["request"].get("target_speed") or 0.0)
+        thesis = (f"{1e3 * speed / max(rate):.0f}-{1e3 * speed / min(rate):.0f}"
+                  if rate and speed > 0 else "-")
+        lines.append(
+            f"| {index['experiment']} | {index['request']['mu']:g} | {len(caps)} | "
+            f"{_side_cell([1e3 * c['min_time'] for c in caps], None)} | "
+            f"{_side_cell([1e3 * c['first_torque'] for c in caps], None)} | "
+            f"{sum(c['first_torque_at_cap'] for c in caps)} of {len(caps)} | "
+            f"{_side_cell([1e3 * c['final'] for c in caps], None)} | "
+            f"{_side_cell([c['stretch'] for c in caps], None)} | "
+            f"{_side_cell([1e3 * b['min_duration'] for b in budgets], None)} | "
+            f"{_side_cell([100 * b['utilization'] for b in budgets], None)} | "
+            f"{_side_cell([abs(s['net_rate']) for s in seeds], None)} | {thesis} |")
     return [*lines, ""]
 
 
@@ -654,7 +703,8 @@ def write_report(folders: list[str | Path], out: str | Path, *, plots: bool = Tr
         loaded.append((index, sums))
         sections += experiment_section(folder, index, sums, out_md, robot, plots, refs)
     lines += side_by_side(loaded, refs) + friction_table(loaded, refs) \
-        + time_cap_table(loaded, refs) + figure_5_4(loaded, refs) \
+        + time_cap_table(loaded, refs) + rate_cap_table(loaded, refs) \
+        + figure_5_4(loaded, refs) \
         + speed_profiles_section(stitched, out_md, refs, plots=plots) + sections
     out_md.write_text("\n".join(lines).rstrip() + "\n")
     return out_md
