@@ -440,6 +440,16 @@ def friction_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
     return [*lines, ""]
 
 
+def _cap_cells(index: dict[str, Any], caps: list[dict[str, Any]]) -> str:
+    """A time-cap row's first cells: experiment, mu, seeds and the stage durations."""
+    return (f"| {index['experiment']} | {index['request']['mu']:g} | {len(caps)} | "
+            f"{_side_cell([1e3 * c['min_time'] for c in caps], None)} | "
+            f"{_side_cell([1e3 * c['first_torque'] for c in caps], None)} | "
+            f"{sum(c['first_torque_at_cap'] for c in caps)} of {len(caps)} | "
+            f"{_side_cell([1e3 * c['final'] for c in caps], None)} | "
+            f"{_side_cell([c['stretch'] for c in caps], None)}")
+
+
 def time_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
                    refs: dict[str, Any]) -> list[str]:
     """The turns' durations through the ladder (analysis.time_cap): the last minimum-time
@@ -461,14 +471,8 @@ def time_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
              "|---|---|---|---|---|---|---|---|---|---|"]
     for index, caps, thesis in turns:
         over = [thesis / (1e3 * c["min_time"]) for c in caps] if thesis else []
-        lines.append(
-            f"| {index['experiment']} | {index['request']['mu']:g} | {len(caps)} | "
-            f"{_side_cell([1e3 * c['min_time'] for c in caps], None)} | "
-            f"{_side_cell([1e3 * c['first_torque'] for c in caps], None)} | "
-            f"{sum(c['first_torque_at_cap'] for c in caps)} of {len(caps)} | "
-            f"{_side_cell([1e3 * c['final'] for c in caps], None)} | "
-            f"{_side_cell([c['stretch'] for c in caps], None)} | "
-            f"{_fmt(thesis)} | {_side_cell(over, None) if over else '-'} |")
+        lines.append(f"{_cap_cells(index, caps)} | "
+                     f"{_fmt(thesis)} | {_side_cell(over, None) if over else '-'} |")
     return [*lines, ""]
 
 
@@ -499,12 +503,7 @@ def rate_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
         thesis = (f"{1e3 * speed / max(rate):.0f}-{1e3 * speed / min(rate):.0f}"
                   if rate and speed > 0 else "-")
         lines.append(
-            f"| {index['experiment']} | {index['request']['mu']:g} | {len(caps)} | "
-            f"{_side_cell([1e3 * c['min_time'] for c in caps], None)} | "
-            f"{_side_cell([1e3 * c['first_torque'] for c in caps], None)} | "
-            f"{sum(c['first_torque_at_cap'] for c in caps)} of {len(caps)} | "
-            f"{_side_cell([1e3 * c['final'] for c in caps], None)} | "
-            f"{_side_cell([c['stretch'] for c in caps], None)} | "
+            f"{_cap_cells(index, caps)} | "
             f"{_side_cell([1e3 * b['min_duration'] for b in budgets], None)} | "
             f"{_side_cell([100 * b['utilization'] for b in budgets], None)} | "
             f"{_side_cell([abs(s['net_rate']) for s in seeds], None)} | {thesis} |")
