@@ -3,7 +3,8 @@ starts"): each case plans one problem from a library that holds its neighbours b
 problem itself, and is compared with the random-seed optimum of the same problem.
 
     python -m bench.neighbour_starts turns [--only right45 left60] [--out FILE.jsonl]
-        [--points CACHE_DIR] [--multipliers]
+        [--points CACHE_DIR] [--multipliers] [--rule KEY=VALUE ...]
+        [--seeding auto|random|neighbour] [--time-limit S]
     python -m bench.neighbour_starts steady [--points CACHE_DIR]
     python -m bench.neighbour_starts hop [--seeds 0 1] [--points CACHE_DIR] [--multipliers]
 
@@ -25,6 +26,9 @@ entered, J against the optimum, whether it verified, the neighbour and the steps
     (hop_mu<mu>_seed<k>.npz, as random_hop and the probes keep them): two commits are then
     compared on the same neighbours.
 --multipliers: hand the neighbour's multipliers on too (config/neighbours.yaml multipliers).
+--rule KEY=VALUE: other config/neighbours.yaml settings for the run (max_distance=2: a start
+    2.0 away is planned straight, without a step). --seeding: the planner's (auto, random,
+    neighbour: a start only, no seed beside it). --time-limit S: each case's limit.
 """
 
 from __future__ import annotations
@@ -38,11 +42,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from traj_gen.io.library import Library
-from traj_gen.planning.neighbours import NeighbourRule
+from traj_gen.planning.neighbours import SEEDINGS, NeighbourRule
 from traj_gen.planning.planner import NeighbourStart, plan
 from traj_gen.planning.prerequisites import record
 from traj_gen.planning.serve import serve
@@ -236,13 +242,22 @@ def main() -> None:
     ap.add_argument("--out", type=Path)
     ap.add_argument("--points", type=Path, metavar="CACHE_DIR")
     ap.add_argument("--multipliers", action="store_true")
+    ap.add_argument("--rule", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="config/neighbours.yaml settings for this run, e.g. max_distance=2")
+    ap.add_argument("--seeding", choices=SEEDINGS, default="auto")
+    ap.add_argument("--time-limit", type=float, default=0.0, metavar="S",
+                    help="each case's time_limit (0: none)")
     args = ap.parse_args()
-    rule = NeighbourRule.load({"multipliers": True}) if args.multipliers else None
+    overrides = {k: yaml.safe_load(v) for k, _, v in (r.partition("=") for r in args.rule)}
+    if args.multipliers:
+        overrides["multipliers"] = True
+    rule = NeighbourRule.load(overrides) if overrides else None
     cases = {"turns": lambda: turn_cases(args.only, args.points),
              "steady": lambda: steady_cases(args.only, args.points),
              "hop": lambda: hop_cases(args.seeds, args.points)}[args.kind]()
     for name, request, lib, reference in cases:
-        row = plan_case(name, request, lib, reference, rule=rule)
+        request = replace(request, time_limit=args.time_limit)
+        row = plan_case(name, request, lib, reference, seeding=args.seeding, rule=rule)
         line = json.dumps(row, default=str)
         print(line, flush=True)
         if args.out:
