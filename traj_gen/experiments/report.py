@@ -488,8 +488,8 @@ def rate_cap_table(loaded: list[tuple[dict[str, Any], dict[int, dict]]],
              "The same stages as the turns' above, for a speed change between rest and the "
              "apex of a gait. The friction budget is the turns' too: the horizontal ground "
              "impulse over mu m g is the shortest such change friction allows. The last "
-             "column is the thesis's range of rates (Section 5.2.2) as durations of the "
-             "experiment's speed change. Times in ms.", "",
+             "column is the thesis's range of rates (Section 5.2.2) as durations of a change "
+             "between rest and the experiment's target speed. Times in ms.", "",
              "| experiment | mu | seeds | last minimum-time stage | first torque stage | "
              "seeds at its cap | final duration | stretch | friction-limited minimum T_min "
              "| friction used [% of mu J_z] | net rate [m/s^2] | the thesis's rates as "
