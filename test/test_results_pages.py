@@ -243,6 +243,9 @@ def test_committed_speed_changes_keep_their_friction_budget_and_the_page_prints_
     for folder in folders:
         index = json.loads((folder / "results.json").read_text())
         solved = [Trajectory.load(folder / r["file"]) for r in index["seeds"] if r["success"]]
+        if not solved:  # a row of failed seeds only: no duration to tabulate
+            assert f"| {folder.name} | " not in table
+            continue
         budgets = [friction_budget(t.node_times, t.grf, t.request["mu"], weight)
                    for t in solved]
         for b in budgets:
