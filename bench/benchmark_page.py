@@ -18,6 +18,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 # ----------------------------------------------------------------------------------------
 # statistics
 
@@ -347,8 +349,7 @@ def targets(summary: dict[str, Any], goals: dict[str, Any]) -> list[dict[str, An
             add(f"biped model build, {label} ({name})", f"<= {goal:g} s", m, "s", comp,
                 f"N={b['nodes']}", None if m is None else m <= goal,
                 "not measured" if m is None else f"{m / goal:.2f}x the target")
-    for label, wanted in (("biped model build", "biped"), ("biped turn time", "turn"),
-                          ("cone faster than pyramid", "cone")):
+    for label, wanted in (("biped model build", "biped"), ("biped turn time", "turn")):
         if not any(r["target"].startswith(label) for r in rows):
             rows.append({"target": label, "goal": "", "measured": None, "unit": "",
                          "comparable": False, "setting": "", "met": None,
@@ -711,6 +712,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.resummarize:
         result["summary"] = summarize(result["runs"], result["meta"])
     root = Path(__file__).resolve().parents[1]
+    # The page states the targets of bench/cases.yaml as it is, not as it was on the run's
+    # day: a target dropped since (the cone's ">= 39 % faster") leaves the page with it.
+    goals = yaml.safe_load((root / "bench" / "cases.yaml").read_text()).get("targets") or {}
+    result["summary"]["targets"] = targets(result["summary"], goals)
     out = args.out or (Path(args.json).with_suffix(".md") if result["meta"]["mode"] == "quick"
                        else root / "docs" / "benchmarks.md")
     write_markdown(result, out, args.json)

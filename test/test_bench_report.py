@@ -57,3 +57,16 @@ def test_a_seed_only_today_solves_counts_for_success_not_for_the_speedup() -> No
     assert rows != _rows(runs)
     worse = _rows(runs)["success not lower than legacy"]
     assert worse["met"] is False and "1/2 against 2/2" in worse["distance"]
+
+
+def test_the_committed_benchmark_page_is_what_its_run_and_the_summary_render(
+        tmp_path: Path) -> None:
+    """docs/benchmarks.md is generated: rendered again from the run its header names, with
+    today's bench/cases.yaml targets and bench/summary.md, it is byte for byte the page
+    (a hand edit, or a target dropped from cases.yaml but not from the page, fails)."""
+    page = ROOT / "docs" / "benchmarks.md"
+    header = page.read_text().splitlines()[2]
+    run = header.split("from `")[1].split("`")[0]
+    out = tmp_path / "benchmarks.md"
+    assert report.main([str(ROOT / run), "--out", str(out)]) == 0
+    assert out.read_text() == page.read_text()
