@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -204,6 +205,23 @@ def test_resume_solves_nothing_already_done(killed_grid, cluster):
         assert all(r.get("resumed") and r["success"] for r in index["seeds"]), exp
         assert index["success_count"] == len(index["seeds"])
     assert {p: p.stat().st_mtime_ns for p in out.glob("*/seed_*.npz")} == before
+
+
+def test_a_resume_of_fewer_seeds_keeps_the_others_in_the_index(killed_grid, cluster,
+                                                               tmp_path):
+    # The grid run again for each experiment's last seed alone: nothing is solved, and
+    # every seed the first run solved stays in its results.json.
+    out = tmp_path / "grid"
+    shutil.copytree(killed_grid["out"], out)
+    exps = grid_under_test()
+    for exp in exps:
+        exp.request = replace(exp.request, seeds=exp.request.seeds[-1:])
+    summary = run_grid(exps, out, cluster["client"], resume=True, progress=False)
+    assert summary["tasks"] == 0
+    for name, first in killed_grid["summary"]["experiments"].items():
+        kept = json.loads((out / name / "results.json").read_text())
+        assert [r["seed"] for r in kept["seeds"]] == [r["seed"] for r in first["seeds"]], name
+        assert kept["optimum_seed"] == first["optimum_seed"], name
 
 
 def test_failed_tasks_are_recorded_with_their_reason(cluster, tmp_path):

@@ -52,6 +52,7 @@ from traj_gen.experiments.records import (
     folder_lookup,
     keep_result,
     kept_failure_line,
+    other_seeds,
     record_from_file,
     recorded_failures,
     same_problem,
@@ -316,6 +317,11 @@ def run_grid(experiments: Sequence[Experiment], out_root: str | Path, client: An
                                 priority=PRIORITY_PREREQUISITE if critical else 0)
             tasks[fut.key] = _Task(st.exp.name, s, out_file, fut, pending)
             seed_inputs[st.exp.name].append(fut)
+        if resume and ready:  # seeds not asked for this time stay in the index
+            for rec in other_seeds(st.out, request):
+                st.records[rec["seed"]] = rec
+                log(f"{st.exp.name} seed {rec['seed']}: kept from an earlier run "
+                    "(not asked for this time)")
 
     dashboard = getattr(client, "dashboard_link", "") or ""
     resumed = sum(len(s.records) for s in states.values())

@@ -97,18 +97,43 @@ def kept_on_resume(record: dict[str, Any]) -> bool:
         and all(st.get("status") != "time_limit" for st in record["stages"])
 
 
+def _earlier_records(out: Path, request: PlanRequest) -> list[dict[str, Any]]:
+    """The seed records of ``out``'s results.json when it indexes the same problem."""
+    try:
+        index = json.loads((out / "results.json").read_text())
+    except (OSError, ValueError):
+        return []
+    if index.get("request_key") != request_key(request):
+        return []
+    return list(index.get("seeds", []))
+
+
 def recorded_failures(out: Path, request: PlanRequest) -> dict[int, dict[str, Any]]:
     """Seeds of ``request`` that failed on their own in an earlier run of the same problem
     into ``out`` (its results.json), by seed (kept_on_resume). A resume keeps them as tried
     rather than solving them again: a ladder takes the same path and fails the same way."""
-    try:
-        index = json.loads((out / "results.json").read_text())
-    except (OSError, ValueError):
-        return {}
-    if index.get("request_key") != request_key(request):
-        return {}
-    return {int(r["seed"]): {**r, "resumed": True} for r in index.get("seeds", [])
+    return {int(r["seed"]): {**r, "resumed": True} for r in _earlier_records(out, request)
             if r.get("seed") in request.seeds and kept_on_resume(r)}
+
+
+def other_seeds(out: Path, request: PlanRequest) -> list[dict[str, Any]]:
+    """The results an earlier run of the same problem left in ``out`` for seeds that
+    ``request`` does not ask for: its solved seed files, and the failures its results.json
+    kept (kept_on_resume). A resume of some seeds keeps them in the index, so that running
+    seed 1 does not drop seed 0 from the folder's results."""
+    found: dict[int, dict[str, Any]] = {}
+    for path in sorted(out.glob("seed_*.npz")):
+        name = path.name.removeprefix("seed_").removesuffix(".npz")
+        if not name.isdigit() or int(name) in request.seeds:
+            continue  # not a seed file (seed_1.point.npz...), or a seed being run now
+        rec = record_from_file(path, int(name))
+        if rec["success"] and same_problem(path, request):
+            found[int(name)] = rec
+    for r in _earlier_records(out, request):
+        seed = r.get("seed")
+        if seed not in request.seeds and seed not in found and kept_on_resume(r):
+            found[int(seed)] = {**r, "resumed": True}
+    return [found[s] for s in sorted(found)]
 
 
 def record_from_file(path: Path, seed: int) -> dict[str, Any]:

@@ -37,6 +37,7 @@ from traj_gen.experiments.records import (
     keep_prerequisite,
     kept_failure_line,
     log_record,
+    other_seeds,
     record_from_file,
     recorded_failures,
     same_problem,
@@ -87,7 +88,8 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
                    log: Callable[[str], None] = print) -> dict[str, Any]:
     """Run every seed of ``exp`` into ``out_dir``; return (and write) the results.json index.
     ``resume``: solved seeds are read back, and failures recorded there are kept
-    (recorded_failures) unless ``retry_failed``."""
+    (recorded_failures) unless ``retry_failed``; the results of seeds not asked for this
+    time stay in the index (other_seeds)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     request = exp.request
@@ -136,6 +138,9 @@ def run_experiment(exp: Experiment, out_dir: str | Path, *, seeds: Sequence[int]
             records.append(failures[s])
             jobs.pop(s)
             log(kept_failure_line(s, failures[s]))
+        for rec in other_seeds(out, request):
+            records.append(rec)
+            log(f"seed {rec['seed']}: kept from an earlier run (not asked for this time)")
     if n_workers <= 1 or len(jobs) <= 1:
         for s, data in jobs.items():
             records.append(solve_seed(data, str(out / f"seed_{s}.npz")))
