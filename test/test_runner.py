@@ -156,24 +156,27 @@ def test_resume_reads_solved_seeds_back_and_solves_only_the_rest(monopod_run, tm
 
 
 def test_a_resume_of_one_seed_keeps_the_others_in_the_index(monopod_run, tmp_path):
-    # Running seed 1 alone must not drop seed 0's solved file, nor a failure the index
-    # kept (here seed 7, marked as the solver's own max_iter), from results.json.
+    # Running seed 1 alone must not drop seed 0's solved file, nor the failures the index
+    # recorded (seed 7 the solver's own max_iter, seed 8 a time limit), from results.json.
     out, first = monopod_run
     again = tmp_path / out.name
     shutil.copytree(out, again)
     on_disk = json.loads((again / "results.json").read_text())
     failed = {"seed": 7, "success": False, "file": None, "message": "stage 1 ended 'max_iter'",
               "stages": [{"index": 1, "status": "max_iter"}]}
-    on_disk["seeds"].append(failed)
+    timed_out = {"seed": 8, "success": False, "file": None, "message": "out of time",
+                 "stages": [{"index": 0, "status": "time_limit"}]}
+    on_disk["seeds"] += [failed, timed_out]
     (again / "results.json").write_text(json.dumps(on_disk))
     index = run_experiment(monopod_experiment(), again, seeds=[1], workers=1, resume=True,
                            **TINY)
     by_seed = {r["seed"]: r for r in index["seeds"]}
-    assert sorted(by_seed) == sorted([r["seed"] for r in first["seeds"]] + [7])
+    assert sorted(by_seed) == sorted([r["seed"] for r in first["seeds"]] + [7, 8])
     for r in first["seeds"]:
         if r["success"]:
             assert by_seed[r["seed"]]["objective"] == r["objective"]
     assert by_seed[7]["message"] == failed["message"] and not by_seed[7]["success"]
+    assert by_seed[8]["message"] == timed_out["message"]
     assert json.loads((again / "results.json").read_text())["seed_count"] == len(by_seed)
     best = min((r for r in first["seeds"] if r["success"]), key=lambda r: r["objective"])
     assert index["optimum_seed"] == best["seed"]

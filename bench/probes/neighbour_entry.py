@@ -134,7 +134,7 @@ def _clipped_forces(self: ConeFriction, problem: Any, unloaded: bool = False) ->
     m, mu = problem.m, problem.spec.mu
     for n, f, (lx, ly, lz) in node_forces(problem):
         lt = math.hypot(lx, ly)
-        if (lz <= 0.0) if unloaded else (lz > 0.0 and lt > mu * lz):
+        if lt > 0.0 and ((lz <= 0.0) if unloaded else (lz > 0.0 and lt > mu * lz)):
             scale = mu * max(lz, 0.0) / lt
             lx, ly, lt = lx * scale, ly * scale, lt * scale
             set_within_bounds(m.grf[n, f, 0], lx)

@@ -119,8 +119,9 @@ def recorded_failures(out: Path, request: PlanRequest) -> dict[int, dict[str, An
 def other_seeds(out: Path, request: PlanRequest) -> list[dict[str, Any]]:
     """The results an earlier run of the same problem left in ``out`` for seeds that
     ``request`` does not ask for: its solved seed files, and the failures its results.json
-    kept (kept_on_resume). A resume of some seeds keeps them in the index, so that running
-    seed 1 does not drop seed 0 from the folder's results."""
+    recorded. A resume of some seeds keeps them in the index, so that running seed 1 does
+    not drop seed 0 from the folder's results (a failure is retried only when its seed is
+    asked for again: recorded_failures)."""
     found: dict[int, dict[str, Any]] = {}
     for path in sorted(out.glob("seed_*.npz")):
         name = path.name.removeprefix("seed_").removesuffix(".npz")
@@ -131,7 +132,7 @@ def other_seeds(out: Path, request: PlanRequest) -> list[dict[str, Any]]:
             found[int(name)] = rec
     for r in _earlier_records(out, request):
         seed = r.get("seed")
-        if seed not in request.seeds and seed not in found and kept_on_resume(r):
+        if seed not in request.seeds and seed not in found and not r.get("success"):
             found[int(seed)] = {**r, "resumed": True}
     return [found[s] for s in sorted(found)]
 
