@@ -137,8 +137,10 @@ def test_stage_success_rule():
 
 def test_stage_time_limit_fails_the_seed_and_timings_are_reported(robot):
     from traj_gen.errors import SolveFailed
+    from traj_gen.planning import built_problems
     from traj_gen.planning.planner import PlannerSettings
 
+    built_problems.forget_all()  # a build, so that its phases are timed
     base = PlannerSettings.load()
     tight = replace(base, ladder=replace(base.ladder, stage_time_limit=1e-3,
                                          timing_statistics=True))

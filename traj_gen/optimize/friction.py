@@ -98,7 +98,6 @@ class ConeFriction:
 
     def add(self, problem: Problem) -> None:
         m = problem.m
-        mu = problem.spec.mu
         m.fr_lt = pe.Var(m.N, m.F, bounds=(0.0, SLACK_BOUND), initialize=0.01)  # BW
         m.fr_sv = pe.Var(m.N, m.F, bounds=(0.0, SLACK_BOUND), initialize=0.01)  # m/s
         m.fr_th = pe.Var(m.N, m.F, bounds=(-2 * math.pi, 2 * math.pi), initialize=0.01)  # rad
@@ -113,7 +112,7 @@ class ConeFriction:
         m.cone_vy = pe.Constraint(m.N, m.F, rule=lambda m, n, f: v[n, f][1]
                                   + m.fr_sv[n, f] * pe.sin(m.fr_th[n, f]) == 0.0)
         m.cone_slack = pe.Constraint(m.N, m.F, rule=lambda m, n, f: m.fr_fs[n, f]
-                                     == mu * m.grf[n, f, 2] - m.fr_lt[n, f])
+                                     == m.mu * m.grf[n, f, 2] - m.fr_lt[n, f])
         m.compl_friction = pe.Constraint(
             m.N, m.F, rule=lambda m, n, f: m.compl_scale * m.fr_sv[n, f] * m.fr_fs[n, f]
             <= m.eps)
@@ -209,7 +208,6 @@ class PyramidFriction:
 
     def add(self, problem: Problem) -> None:
         m = problem.m
-        mu = problem.spec.mu
         m.D4 = pe.RangeSet(0, 3)
         m.fr_beta = pe.Var(m.N, m.F, m.D4, bounds=(0.0, SLACK_BOUND), initialize=0.01)  # BW
         m.fr_gamma = pe.Var(m.N, m.F, bounds=(0.0, SLACK_BOUND), initialize=0.01)  # m/s
@@ -221,7 +219,7 @@ class PyramidFriction:
         m.pyr_fy = pe.Constraint(m.N, m.F, rule=lambda m, n, f: m.grf[n, f, 1]
                                  == m.fr_beta[n, f, 2] - m.fr_beta[n, f, 3])
         m.pyr_slack = pe.Constraint(m.N, m.F, rule=lambda m, n, f: m.fr_fs[n, f]
-                                    == mu * m.grf[n, f, 2] - sum(m.fr_beta[n, f, d]
+                                    == m.mu * m.grf[n, f, 2] - sum(m.fr_beta[n, f, d]
                                                                  for d in m.D4))
 
         def direction(m, n, f, d):

@@ -20,7 +20,7 @@ A task adds boundary conditions and task constraints through the accessors below
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -107,6 +107,9 @@ class Problem:
         m.w_time = pe.Param(initialize=0.0, mutable=True)
         m.w_torque = pe.Param(initialize=0.0, mutable=True)
         m.time_cap = pe.Param(initialize=1e6, mutable=True)  # s, (3.39); huge = inactive
+        # Mutable too, so that a built problem serves a request on another surface
+        # (planning/built_problems.py).
+        m.mu = pe.Param(initialize=self.spec.mu, mutable=True)
 
         m.F = pe.RangeSet(0, self.n_feet - 1)
         m.K = pe.RangeSet(0, self.n_joints - 1)
@@ -233,6 +236,12 @@ class Problem:
             comp = pe.Constraint(expr=expr)
         self.m.task.add_component(name, comp)
         return comp
+
+    def set_mu(self, mu: float) -> None:
+        """Pose the same problem on a surface of friction coefficient ``mu``."""
+        self.spec = replace(self.spec, mu=mu)
+        self.spec.validate()
+        self.m.mu.set_value(mu)
 
     def set_bounds(self, name: str, lo: float, hi: float) -> None:
         """Bound coordinate ``name`` at every sample (SI); a task may override x, y or psi."""

@@ -38,13 +38,14 @@ from traj_gen.optimize.ladder import (
     run_ladder,
     with_final_eps,
 )
-from traj_gen.optimize.problem import Problem, ProblemSpec
+from traj_gen.optimize.problem import Problem
 from traj_gen.optimize.seeding import GaitSeed, seed_problem
 from traj_gen.optimize.settings import solver_settings
 from traj_gen.optimize.trajectory_start import point_multipliers, solver_point, write_trajectory
 from traj_gen.optimize.verify import VerifyTolerances, failure_summary, verify_trajectory
+from traj_gen.planning.built_problems import build_problem, built_problem
 from traj_gen.request import PlanRequest
-from traj_gen.tasks import get_task, validate_request
+from traj_gen.tasks import validate_request
 from traj_gen.trajectory import StageStats, Trajectory
 
 
@@ -144,18 +145,6 @@ def gait_seed_for(task: Any, params: Any, settings: PlannerSettings,
     return task.gait_seed(params, gait)
 
 
-def build_problem(request: PlanRequest, robot: Any | None = None) -> tuple[Problem, Any, Any]:
-    """(problem with the task applied, task, task params) for a validated request."""
-    task = get_task(request.task)
-    params = task.params(request)
-    robot = robot if robot is not None else load_robot_model(request.robot)
-    spec = ProblemSpec(nodes=request.nodes, horizon=task.horizon(params),
-                       friction=request.friction, mu=request.mu)
-    problem = Problem(robot, spec)
-    task.apply(problem, params)
-    return problem, task, params
-
-
 def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = None,
          should_stop: Callable[[], bool] | None = None, *,
          settings: PlannerSettings | None = None, robot: Any | None = None,
@@ -202,13 +191,17 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     timings: dict[str, float] = {}
     lap = _Laps(timings)
 
-    problem, task, params = build_problem(request, robot)
-    lap("build_problem_s")
-    backend = backend if backend is not None else get_backend(request.backend)
-    index = ModelIndex.build(problem.m)  # once: the backend and the size tally share it
-    lap("model_index_s")
-    backend.prepare(problem.m, index)
-    lap("prepare_s")
+    if backend is None:  # a caller's own backend (an instrumented one) is prepared anew
+        built, _kept = built_problem(request, robot, lambda: get_backend(request.backend), lap)
+        problem, task, params, backend, index = \
+            built.problem, built.task, built.params, built.backend, built.index
+    else:
+        problem, task, params = build_problem(request, robot)
+        lap("build_problem_s")
+        index = ModelIndex.build(problem.m)  # once: the backend and the size tally share it
+        lap("model_index_s")
+        backend.prepare(problem.m, index)
+        lap("prepare_s")
     size = dict(problem_size(problem.m, index))
     size.setdefault("complementarities", len(problem.complementarity_constraints()))
     lap("problem_size_s")
@@ -433,10 +426,9 @@ class _CoarseMesh:
         nodes = settings.coarse.nodes(request.nodes)
         if nodes is None or nodes >= request.nodes:
             return None
-        problem, _task, _params = build_problem(replace(request, nodes=nodes), robot)
-        backend = get_backend(request.backend)
-        backend.prepare(problem.m)
-        return cls(problem, backend, settings)
+        built, _kept = built_problem(replace(request, nodes=nodes), robot,
+                                     lambda: get_backend(request.backend))
+        return cls(built.problem, built.backend, settings)
 
     def start(self, fine: Problem, seed: int, cfg: LadderConfig,
               gait: GaitSeed | None = None, *, should_stop: Callable[[], bool] | None,

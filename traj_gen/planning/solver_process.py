@@ -9,7 +9,11 @@ says how the solver process died, and goes on serving.
 The child is forked from multiprocessing's fork server (never from the caller itself: the ROS
 node has threads, and a forked copy of their locks can hang). The server is a fresh process
 that has imported the solver's modules once (PRELOAD), so a child starts without a new
-interpreter or its imports, and with one BLAS thread (SINGLE_THREAD_ENV). It sends back
+interpreter or its imports, and with one BLAS thread (SINGLE_THREAD_ENV). A child that
+answered is kept, idle, for the next solve (up to one a core): it keeps the problems it
+built (planning/built_problems.py), so a request of the same layout, another seed or mu,
+starts solving without a build. A child that was ended, died or raised is never used
+again. It sends back
 over a pipe every finished stage, every heartbeat (one a second when the caller wants none:
 where the solve is), and at the end its outcome: the Trajectory, or what plan raised. A
 solve through steps towards a far request sends each step's trajectory as it is solved, for
@@ -31,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
+from traj_gen.planning.built_problems import layout_key
 from traj_gen.request import PlanRequest
 
 # SIGTERM ends the child at once (it has no handler for it, MUMPS or not); SIGKILL after
@@ -40,6 +45,7 @@ _PARENT_CHECK_S = 0.5  # how often a child looks whether its parent is still the
 BEAT_EVERY_S = 1.0  # heartbeats sent at most this often when the caller asked for none
 
 _running: dict[int, int] = {}  # pid -> seed of this process's live solver children
+_idle: list[_Worker] = []  # children that answered, waiting for the next solve
 _lock = threading.Lock()
 
 # A solve is single-threaded work and the planner runs one solver process a core, but the
@@ -80,6 +86,70 @@ def running_solvers() -> dict[int, int]:
         return dict(_running)
 
 
+def idle_solvers() -> list[int]:
+    """pids of the solver children kept for the next solve."""
+    with _lock:
+        return [w.pid for w in _idle]
+
+
+def close_idle_solvers() -> None:
+    """End the kept children (and free the problems they hold)."""
+    with _lock:
+        workers = list(_idle)
+        _idle.clear()
+    for w in workers:
+        w.close()
+
+
+def _idle_limit() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+        else os.cpu_count() or 1
+
+
+class _Worker:
+    """A solver process that solves one job after another, sent over its pipe."""
+
+    def __init__(self) -> None:
+        ctx = _context()
+        self.conn, child_end = ctx.Pipe(duplex=True)
+        self.process = ctx.Process(target=_worker_main, name="traj_gen solver", daemon=True,
+                                   args=(child_end,))
+        self.process.start()
+        child_end.close()  # the parent's copy: EOF on ours once the child is gone
+        self.pid = self.process.pid
+        self.layouts: set[str] = set()  # the layouts it built, where the next job fits best
+
+    def close(self) -> None:
+        self.conn.close()  # the child reads EOF and exits
+        self.process.join(TERM_GRACE_S)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(1.0)
+
+
+def _take_worker(layout: str) -> _Worker:
+    """An idle child, one that built ``layout`` before if there is one, else a new one."""
+    with _lock:
+        live = [w for w in _idle if w.process.is_alive()]
+        gone = [w for w in _idle if w not in live]
+        _idle[:] = live
+        fits = [w for w in live if layout in w.layouts]
+        worker = (fits or live or [None])[-1]
+        if worker is not None:
+            _idle.remove(worker)
+    for w in gone:
+        w.close()
+    return worker if worker is not None else _Worker()
+
+
+def _give_back(worker: _Worker) -> None:
+    with _lock:
+        if worker.process.is_alive() and len(_idle) < _idle_limit():
+            _idle.append(worker)
+            return
+    worker.close()
+
+
 @dataclass
 class Outcome:
     """How one child ended: ``kind`` "trajectory", "failed", "cancelled", "invalid", "error"
@@ -98,18 +168,18 @@ class SolverChild:
                  heartbeats: bool = False) -> None:
         """``options``: plan's other keyword arguments (settings, gait, ...), picklable."""
         self.seed = request.seeds[0]
-        with _lock:
-            ctx = _context()
-        self._conn, child_end = ctx.Pipe(duplex=False)
-        self.process = ctx.Process(
-            target=_child_main, name=f"traj_gen solver, seed {self.seed}", daemon=True,
-            args=(child_end, request, dict(options or {}), checkpoint, deadline, heartbeats))
-        self.process.start()
-        child_end.close()  # the parent's copy: EOF on ours once the child is gone
-        self.pid = self.process.pid
+        layout = layout_key(request)
+        self._worker = _take_worker(layout)
+        self._worker.layouts.add(layout)
+        self._conn, self.process, self.pid = \
+            self._worker.conn, self._worker.process, self._worker.pid
         with _lock:
             _running[self.pid] = self.seed
         self.outcome: Outcome | None = None
+        try:
+            self._conn.send((request, dict(options or {}), checkpoint, deadline, heartbeats))
+        except (OSError, ValueError):  # it died while idle: the outcome says so
+            self._died()
 
     @property
     def waitables(self) -> list[Any]:
@@ -137,7 +207,7 @@ class SolverChild:
                 got.append((kind, value))
             else:
                 self.outcome = Outcome(kind, value)
-                self._reap()
+                self._release(reuse=kind != "error")
         return got
 
     def _conn_drained_or_died(self) -> None:
@@ -149,21 +219,25 @@ class SolverChild:
     def _died(self, extra: str = "") -> None:
         self.process.join(1.0)
         self.outcome = Outcome("died", message=death_message(self.process.exitcode) + extra)
-        self._reap()
+        self._release(reuse=False)
 
     def stop(self) -> None:
         """End the child now (SIGTERM, SIGKILL after TERM_GRACE_S) unless it is done."""
         stop_all([self])
 
-    def _reap(self) -> None:
-        self.process.join(1.0)
+    def _release(self, reuse: bool) -> None:
         with _lock:
             _running.pop(self.pid, None)
-        self._conn.close()
+        if reuse:
+            _give_back(self._worker)
+        else:
+            self._worker.close()
 
 
 def stop_all(children: list[SolverChild]) -> None:
-    """End every still running child: all are sent SIGTERM first, so they share the grace."""
+    """End every still running child: all are sent SIGTERM first, so they share the grace.
+    One that answered already is left alone (it may be solving for another caller now)."""
+    children = [c for c in children if c.outcome is None]
     live = [c for c in children if c.process.is_alive()]
     for c in live:
         c.process.terminate()
@@ -201,12 +275,23 @@ def death_message(exitcode: int | None) -> str:
 
 # ----- the child -------------------------------------------------------------------------------
 
-def _child_main(conn: Connection, request: PlanRequest, options: dict[str, Any],
-                checkpoint: str | Path | None, deadline: float | None,
-                heartbeats: bool) -> None:
+def _worker_main(conn: Connection) -> None:
     # Ctrl-C in a terminal reaches the whole process group: the parent decides, and ends us.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
+    while True:
+        try:
+            job = conn.recv()
+        except (EOFError, OSError):  # the caller let us go, or is gone
+            return
+        if not _solve_job(conn, *job):
+            return  # plan raised something unexpected: this process is not trusted again
+
+
+def _solve_job(conn: Connection, request: PlanRequest, options: dict[str, Any],
+               checkpoint: str | Path | None, deadline: float | None,
+               heartbeats: bool) -> bool:
+    """Solve one job, sending what happens; False when plan raised an unexpected error."""
     from traj_gen.planning.planner import plan
 
     if deadline is not None:  # monotonic time is the machine's, the same in every process
@@ -227,8 +312,8 @@ def _child_main(conn: Connection, request: PlanRequest, options: dict[str, Any],
         send("invalid", (exc.field, str(exc)))
     except BaseException as exc:  # the parent raises it, with this traceback
         send("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
-    finally:
-        conn.close()
+        return False
+    return True
 
 
 class _Reporter:

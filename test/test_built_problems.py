@@ -1,0 +1,69 @@
+"""A built problem used again (planning/built_problems.py): by the same process for a request
+of the same layout on another surface, with the same result as a new build; and kept by the
+solver child that answered, for the next solve (planning/solver_process.py)."""
+
+from __future__ import annotations
+
+import time
+
+from traj_gen.planning import built_problems
+from traj_gen.planning.planner import plan
+from traj_gen.planning.solver_process import SolverChild, close_idle_solvers, idle_solvers
+from traj_gen.request import PlanRequest
+
+
+def _hop(mu: float, seed: int = 0) -> PlanRequest:
+    return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=10, seeds=[seed],
+                       max_seed_attempts=1, final_eps=1.0, backend="casadi")
+
+
+def _result(traj) -> tuple[int, float]:
+    return sum(int(s.iterations) for s in traj.stages), float(traj.stages[-1].objective)
+
+
+def test_a_kept_problem_solves_another_surface_as_a_new_build_does() -> None:
+    built_problems.forget_all()
+    first = plan(_hop(0.2))
+    assert "build_problem_s" in first.request["timings"]
+    kept = plan(_hop(0.6))
+    assert "kept_problem_s" in kept.request["timings"]
+    assert "build_problem_s" not in kept.request["timings"]
+    assert kept.request["mu"] == 0.6 and kept.verification["passed"]
+    built_problems.forget_all()
+    new = plan(_hop(0.6))
+    assert "build_problem_s" in new.request["timings"]
+    assert _result(kept) == _result(new)
+    again = plan(_hop(0.2))  # and back: the kept problem forgot the other surface
+    assert _result(again) == _result(first)
+
+
+def _answer(child: SolverChild, limit_s: float = 120.0):
+    t0 = time.monotonic()
+    while child.outcome is None and time.monotonic() - t0 < limit_s:
+        child.messages()
+        time.sleep(0.05)
+    return child.outcome
+
+
+def test_the_child_that_answered_serves_the_next_request_without_a_build() -> None:
+    close_idle_solvers()
+    try:
+        first = SolverChild(_hop(0.2))
+        outcome = _answer(first)
+        assert outcome is not None and outcome.kind == "trajectory"
+        assert idle_solvers() == [first.pid]
+        second = SolverChild(_hop(0.6, seed=1))
+        assert second.pid == first.pid and not idle_solvers()
+        outcome = _answer(second)
+        assert outcome is not None and outcome.kind == "trajectory"
+        timings = outcome.value.request["timings"]
+        assert "kept_problem_s" in timings and "build_problem_s" not in timings
+        third = SolverChild(_hop(0.2))
+        third.messages()
+        third.stop()  # an ended child is never used again
+        assert third.pid == first.pid and not idle_solvers()
+        fourth = SolverChild(_hop(0.2))
+        assert fourth.pid != first.pid
+        fourth.stop()
+    finally:
+        close_idle_solvers()
