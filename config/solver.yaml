@@ -168,3 +168,6 @@ processes:                   # how a request's seeds run (planning/seed_processe
                              # a solver crash leaves the caller up); always; never: in the
                              # caller's process, the time limit and a stop looked at between
                              # Ipopt iterations only
+  keep_solvers: true         # a solver process that answered waits for the next solve with
+                             # the problems it built (one a core at most): the next request of
+                             # the same layout skips the build; false: a new process each time

@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import time
 
+import pytest
+
 from traj_gen.planning import built_problems
+from traj_gen.planning.seed_processes import ProcessSettings
 from traj_gen.planning.planner import plan
 from traj_gen.planning.solver_process import SolverChild, close_idle_solvers, idle_solvers
 from traj_gen.request import PlanRequest
@@ -67,3 +70,14 @@ def test_the_child_that_answered_serves_the_next_request_without_a_build() -> No
         fourth.stop()
     finally:
         close_idle_solvers()
+
+
+def test_keep_solvers_false_ends_the_child_that_answered() -> None:
+    close_idle_solvers()
+    child = SolverChild(_hop(0.2), keep=False)
+    outcome = _answer(child)
+    assert outcome is not None and outcome.kind == "trajectory"
+    assert not idle_solvers() and not child.process.is_alive()
+    assert ProcessSettings.load({"processes": {"keep_solvers": False}}).keep_solvers is False
+    with pytest.raises(ValueError, match="processes.keep_solvers: allowed true or false"):
+        ProcessSettings.load({"processes": {"keep_solvers": "sometimes"}})

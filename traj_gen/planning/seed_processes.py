@@ -81,10 +81,13 @@ class ProcessSettings:
       to try, a time limit or a stop to honour); "always": whenever this process may start
       one; "never": in the caller's process, in turn (the time limit and a stop are then
       looked at only between Ipopt iterations).
+    keep_solvers: a solver process that answered waits for the next solve, with the problems
+      it built (up to one a core; solver_process.py); False: a new process for every solve.
     """
 
     seed_workers: int = 0
     solver_process: str = "auto"
+    keep_solvers: bool = True
 
     @classmethod
     def load(cls, overrides: dict[str, Any] | None = None) -> ProcessSettings:
@@ -104,7 +107,10 @@ class ProcessSettings:
         if child not in CHILD_MODES:
             raise ValueError(f"processes.solver_process: allowed {list(CHILD_MODES)}, got "
                              f"{child!r}")
-        return cls(seed_workers=workers, solver_process=child)
+        keep = data.get("keep_solvers", True)
+        if not isinstance(keep, bool):
+            raise ValueError(f"processes.keep_solvers: allowed true or false, got {keep!r}")
+        return cls(seed_workers=workers, solver_process=child, keep_solvers=keep)
 
     def workers(self, n_seeds: int) -> int:
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
@@ -187,7 +193,8 @@ def solve_seeds(request: PlanRequest, progress: Callable[[StageStats], None] | N
                  on_step=on_step)
     if in_children:
         _run_children(turn, workers, should_stop, deadline,
-                      dict(plan_options, settings=settings, gait=gait))
+                      dict(plan_options, settings=settings, gait=gait),
+                      keep=processes.keep_solvers)
     else:
         _run_here(turn, should_stop, deadline, dict(plan_options, settings=settings, gait=gait))
     traj = turn.answer(t0)
@@ -471,7 +478,7 @@ def _ran_out_of_time(outcome: Outcome) -> bool:
 
 
 def _run_children(turn: _Turn, workers: int, should_stop: Callable[[], bool] | None,
-                  deadline: float | None, options: dict[str, Any]) -> None:
+                  deadline: float | None, options: dict[str, Any], keep: bool = True) -> None:
     """Up to ``workers`` seeds at a time in solver processes, until ``turn`` is settled."""
     children: dict[int, SolverChild] = {}
     pending = list(turn.jobs)
@@ -484,8 +491,7 @@ def _run_children(turn: _Turn, workers: int, should_stop: Callable[[], bool] | N
                 job.began = True
                 children[job.index] = SolverChild(
                     job.request, {**options, **job.options}, checkpoint=job.checkpoint,
-                    deadline=deadline,
-                    heartbeats=turn.heartbeat is not None)
+                    deadline=deadline, heartbeats=turn.heartbeat is not None, keep=keep)
             wait([w for c in children.values() for w in c.waitables], timeout=POLL_S)
             for index, child in list(children.items()):
                 job = turn.jobs[index]

@@ -165,8 +165,10 @@ class SolverChild:
 
     def __init__(self, request: PlanRequest, options: dict[str, Any] | None = None, *,
                  checkpoint: str | Path | None = None, deadline: float | None = None,
-                 heartbeats: bool = False) -> None:
-        """``options``: plan's other keyword arguments (settings, gait, ...), picklable."""
+                 heartbeats: bool = False, keep: bool = True) -> None:
+        """``options``: plan's other keyword arguments (settings, gait, ...), picklable.
+        ``keep``: once it answered, the process waits for the next solve (else it ends)."""
+        self.keep = keep
         self.seed = request.seeds[0]
         layout = layout_key(request)
         self._worker = _take_worker(layout)
@@ -228,7 +230,7 @@ class SolverChild:
     def _release(self, reuse: bool) -> None:
         with _lock:
             _running.pop(self.pid, None)
-        if reuse:
+        if reuse and self.keep:
             _give_back(self._worker)
         else:
             self._worker.close()
