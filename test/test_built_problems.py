@@ -81,3 +81,40 @@ def test_keep_solvers_false_ends_the_child_that_answered() -> None:
     assert ProcessSettings.load({"processes": {"keep_solvers": False}}).keep_solvers is False
     with pytest.raises(ValueError, match="processes.keep_solvers: allowed true or false"):
         ProcessSettings.load({"processes": {"keep_solvers": "sometimes"}})
+
+
+def _turn(angle: float, mu: float = 1.0) -> PlanRequest:
+    apex = {"q": [0.0, 0.0, 0.9, 0.0, 1.5, 0.0, 1.4, 1.6, 1.7, 1.5],
+            "dq": [2.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.5, -0.5, -0.5, 0.5]}
+    return PlanRequest(robot="biped", task="turn", turn_angle=angle, mu=mu, nodes=6,
+                       seeds=[0], extras={"apex": apex}, backend="casadi")
+
+
+def _nlp_data(built: built_problems.Built) -> list:
+    """What Ipopt is given: the bounds, p, x0, and the objective and constraints at x0."""
+    import casadi as ca
+
+    idx, nlp = built.index, built.backend.nlp
+    x0, p = idx.primal(), nlp.param_values()
+    f, g = ca.Function("fg", [nlp.x, nlp.p], [nlp.f, nlp.g])(x0, p)
+    return [*idx.var_bounds(), *idx.con_bounds(), p, x0, f.full().ravel(), g.full().ravel()]
+
+
+def test_a_kept_turn_poses_another_angle_exactly_as_a_new_build() -> None:
+    import numpy as np
+
+    from traj_gen.optimize.backends import get_backend
+
+    new_backend = lambda: get_backend("casadi")  # noqa: E731
+    built_problems.forget_all()
+    _first, kept = built_problems.built_problem(_turn(45.0), None, new_backend)
+    assert not kept
+    other, kept = built_problems.built_problem(_turn(-60.0, mu=0.4), None, new_backend)
+    assert kept and other.params.turn_deg == -60.0
+    posed = [np.array(a, dtype=float) for a in _nlp_data(other)]
+    built_problems.forget_all()
+    fresh, kept = built_problems.built_problem(_turn(-60.0, mu=0.4), None, new_backend)
+    assert not kept
+    for a, b in zip(posed, _nlp_data(fresh), strict=True):
+        np.testing.assert_array_equal(a, np.array(b, dtype=float))
+    assert other.problem.coordinate_bounds == fresh.problem.coordinate_bounds

@@ -6,8 +6,9 @@ the biped at N = 100, before the first iteration. A solver process of the planne
 request after request (planning/solver_process.py), and the requests users send most are
 the same robot and task with a parameter changed. So the last built problems of a process
 are kept here and used again by a request that poses the same NLP: the same request but for
-its seeds, time limit and final eps, and its friction coefficient, which is a mutable
-Param of the model (problem.Problem.set_mu).
+its seeds, time limit and final eps, its friction coefficient, which is a mutable Param of
+the model (problem.Problem.set_mu), and what its task poses again on a built problem (the
+task's ``value_fields`` and ``set_values``: the turn's angle).
 
 A kept problem is handed out as it was right after its build: every variable value and
 every mutable Param are put back first (a solve changes nothing else: bounds, fixed
@@ -22,11 +23,12 @@ import json
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import pyomo.environ as pe
 
+from traj_gen.errors import InvalidRequest
 from traj_gen.optimize.backends.base import Backend, ModelIndex
 from traj_gen.optimize.problem import Problem, ProblemSpec
 from traj_gen.request import PlanRequest
@@ -78,9 +80,19 @@ def _kept() -> OrderedDict[tuple[str, int | None], Built]:
 
 
 def layout_key(request: PlanRequest) -> str:
-    """What decides a request's NLP, its structure and its bounds, as one string."""
-    data = {k: v for k, v in request.to_dict().items() if k not in SOLVE_ONLY_FIELDS}
+    """What decides a request's NLP, as one string: every field but those a solve reads
+    and those its task poses again on a built problem (the task's ``value_fields``)."""
+    values = getattr(_task_or_none(request.task), "value_fields", ())
+    data = {k: v for k, v in request.to_dict().items()
+            if k not in SOLVE_ONLY_FIELDS and k not in values}
     return json.dumps(data, sort_keys=True, default=repr)
+
+
+def _task_or_none(name: str) -> Any:
+    try:
+        return get_task(name)
+    except InvalidRequest:  # an unknown task fails where the request is validated
+        return None
 
 
 def build_problem(request: PlanRequest, robot: Any | None = None
@@ -108,11 +120,15 @@ def built_problem(request: PlanRequest, robot: Any, new_backend: Callable[[], Ba
     key = (layout_key(request), None if robot is None else id(robot))
     kept = _kept().get(key)
     if kept is not None:
-        _kept().move_to_end(key)
-        kept.pristine.restore()
-        kept.problem.set_mu(request.mu)
-        lap("kept_problem_s")
-        return kept, True
+        params = kept.task.params(request)
+        if kept.task.horizon(params) == kept.problem.spec.horizon:
+            _kept().move_to_end(key)
+            kept.pristine.restore()
+            kept.problem.set_mu(request.mu)
+            if getattr(kept.task, "value_fields", ()):
+                kept.task.set_values(kept.problem, params)
+            lap("kept_problem_s")
+            return replace(kept, params=params), True
     problem, task, params = build_problem(request, robot)
     lap("build_problem_s")
     index = ModelIndex.build(problem.m)  # once: the backend and the size tally share it

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, Self
 
 import numpy as np
+import pyomo.environ as pe
 
 from traj_gen.errors import InvalidRequest
 
@@ -167,13 +168,22 @@ def fix_start_state(problem: Any, q: Sequence[float], dq: Sequence[float],
 
 def constrain_end(problem: Any, label: str, values: Mapping[str, float], *, rate: bool) -> None:
     """q_end (or dq_end) = values, as equality constraints (3.2.4: final conditions were
-    equality constraints)."""
+    equality constraints). The values are mutable Params (``<label>_target``), so that a
+    problem built once can be posed again with others (set_end_values)."""
     names = list(values)
     if not names:
         return
     acc = problem.end_rate if rate else problem.end
-    problem.add_constraint(label, index=names,
-                           rule=lambda m, name: acc(name) == float(values[name]))
+    target = pe.Param(names, mutable=True, initialize={n: float(values[n]) for n in names})
+    problem.m.task.add_component(f"{label}_target", target)
+    problem.add_constraint(label, index=names, rule=lambda m, name: acc(name) == target[name])
+
+
+def set_end_values(problem: Any, label: str, values: Mapping[str, float]) -> None:
+    """New values for the end constraints ``label`` (constrain_end), the same names."""
+    target = problem.m.task.component(f"{label}_target")
+    for name, value in values.items():
+        target[name].set_value(float(value))
 
 
 # ----- what the apex-based tasks share -------------------------------------------------------

@@ -40,6 +40,7 @@ from traj_gen.tasks.apex import (
     check_range,
     constrain_end,
     fix_start_state,
+    set_end_values,
     state_gap,
     task_extras,
 )
@@ -96,7 +97,24 @@ class Turn(ApexTask):
     def heading_change(self, params: TurnParams) -> float:
         return params.delta
 
+    # What set_values poses again on a problem built for another turn (built_problems.py).
+    value_fields = ("turn_angle",)
+
     def apply(self, problem: Any, params: TurnParams) -> None:
+        apex = params.apex
+        # (6.1) end: the apex pose and rates except x, y, psi and x', y'.
+        constrain_end(problem, "end_q", {c: apex.value(c) for c in apex.coordinates
+                                         if c not in ("x", "y", "psi")}, rate=False)
+        constrain_end(problem, "end_dq", {c: apex.rate(c) for c in apex.coordinates
+                                          if c not in ("x", "y")}, rate=True)
+        # (6.2): system heading and path heading turned by psi_turn (values: set_values).
+        constrain_end(problem, "end_heading", {"psi": 0.0}, rate=False)
+        constrain_end(problem, "end_velocity", {"x": 0.0, "y": 0.0}, rate=True)
+        self.set_values(problem, params)
+
+    def set_values(self, problem: Any, params: TurnParams) -> None:
+        """What the turn angle decides: the heading's bounds and the end's heading and
+        velocity; the start is set again with them (the bounds cover node 0 too)."""
         apex = params.apex
         psi0, psi_end = apex.value("psi"), params.final_psi()
         # Heading within 90 deg of both ends (module docstring, departure).
@@ -104,15 +122,9 @@ class Turn(ApexTask):
                               max(psi0, psi_end) + math.pi / 2)
         # (6.1) start: the apex state (bounds).
         fix_start_state(problem, apex.q, apex.dq)
-        # (6.1) end: the apex pose and rates except x, y, psi and x', y'.
-        constrain_end(problem, "end_q", {c: apex.value(c) for c in apex.coordinates
-                                         if c not in ("x", "y", "psi")}, rate=False)
-        constrain_end(problem, "end_dq", {c: apex.rate(c) for c in apex.coordinates
-                                          if c not in ("x", "y")}, rate=True)
-        # (6.2): system heading and path heading turned by psi_turn.
         vx, vy = params.final_velocity_xy()
-        constrain_end(problem, "end_heading", {"psi": psi_end}, rate=False)
-        constrain_end(problem, "end_velocity", {"x": vx, "y": vy}, rate=True)
+        set_end_values(problem, "end_heading", {"psi": psi_end})
+        set_end_values(problem, "end_velocity", {"x": vx, "y": vy})
 
     def check(self, traj: Any, params: TurnParams, body_weight: float,
               eps: float) -> dict[str, tuple[float, float]]:
