@@ -9,8 +9,8 @@ import time
 import pytest
 
 from traj_gen.planning import built_problems
-from traj_gen.planning.seed_processes import ProcessSettings
 from traj_gen.planning.planner import plan
+from traj_gen.planning.seed_processes import ProcessSettings
 from traj_gen.planning.solver_process import SolverChild, close_idle_solvers, idle_solvers
 from traj_gen.request import PlanRequest
 
@@ -79,7 +79,7 @@ def test_keep_solvers_false_ends_the_child_that_answered() -> None:
     assert outcome is not None and outcome.kind == "trajectory"
     assert not idle_solvers() and not child.process.is_alive()
     assert ProcessSettings.load({"processes": {"keep_solvers": False}}).keep_solvers is False
-    with pytest.raises(ValueError, match="processes.keep_solvers: allowed true or false"):
+    with pytest.raises(ValueError, match=r"processes\.keep_solvers: allowed true or false"):
         ProcessSettings.load({"processes": {"keep_solvers": "sometimes"}})
 
 
