@@ -100,21 +100,31 @@ def _nlp_data(built: built_problems.Built) -> list:
     return [*idx.var_bounds(), *idx.con_bounds(), p, x0, f.full().ravel(), g.full().ravel()]
 
 
-def test_a_kept_turn_poses_another_angle_exactly_as_a_new_build() -> None:
+def _gait(speed: float, mu: float = 1.0) -> PlanRequest:
+    return PlanRequest(robot="biped", task="steady-state", target_speed=speed, mu=mu,
+                       nodes=6, seeds=[0], backend="casadi")
+
+
+@pytest.mark.parametrize(("first", "other"), [
+    (_turn(45.0), _turn(-60.0, mu=0.4)),  # another angle, the other way, another surface
+    (_gait(2.0), _gait(3.0, mu=0.5)),  # another speed
+])
+def test_a_kept_problem_poses_another_request_exactly_as_a_new_build(
+        first: PlanRequest, other: PlanRequest) -> None:
     import numpy as np
 
     from traj_gen.optimize.backends import get_backend
 
     new_backend = lambda: get_backend("casadi")  # noqa: E731
     built_problems.forget_all()
-    _first, kept = built_problems.built_problem(_turn(45.0), None, new_backend)
+    _built, kept = built_problems.built_problem(first, None, new_backend)
     assert not kept
-    other, kept = built_problems.built_problem(_turn(-60.0, mu=0.4), None, new_backend)
-    assert kept and other.params.turn_deg == -60.0
-    posed = [np.array(a, dtype=float) for a in _nlp_data(other)]
+    posed, kept = built_problems.built_problem(other, None, new_backend)
+    assert kept and posed.params == posed.task.params(other)
+    data = [np.array(a, dtype=float) for a in _nlp_data(posed)]
     built_problems.forget_all()
-    fresh, kept = built_problems.built_problem(_turn(-60.0, mu=0.4), None, new_backend)
+    fresh, kept = built_problems.built_problem(other, None, new_backend)
     assert not kept
-    for a, b in zip(posed, _nlp_data(fresh), strict=True):
+    for a, b in zip(data, _nlp_data(fresh), strict=True):
         np.testing.assert_array_equal(a, np.array(b, dtype=float))
-    assert other.problem.coordinate_bounds == fresh.problem.coordinate_bounds
+    assert posed.problem.coordinate_bounds == fresh.problem.coordinate_bounds

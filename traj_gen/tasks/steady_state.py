@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pyomo.environ as pe
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.optimize.impulse import add_min_window_impulse
@@ -66,6 +67,8 @@ class SteadyState:
     name = "steady-state"
     robot = "biped"
     Params = SteadyStateParams
+    # What set_values poses again on a gait built for another speed (built_problems.py).
+    value_fields = ("target_speed",)
 
     def params(self, request: Any) -> SteadyStateParams:
         extras = task_extras(request, self.name, _EXTRA_KEYS)
@@ -99,10 +102,13 @@ class SteadyState:
         problem.add_constraint("periodic_dq", index=list(coords),
                                rule=lambda m, c: problem.end_rate(c) == problem.start_rate(c))
 
-        # (5.4): average speed >= v, with t_end = sum h = hM * sum hs.
+        # (5.4): average speed >= v, with t_end = sum h = hM * sum hs; v a mutable Param
+        # (set_values).
         m = problem.m
         t_end = problem.h_nominal * sum(m.hs[n] for n in m.N)
-        problem.add_constraint("average_speed", problem.end("x") >= params.speed * t_end)
+        m.task.speed_target = pe.Param(initialize=params.speed, mutable=True)
+        problem.add_constraint("average_speed",
+                               problem.end("x") >= m.task.speed_target * t_end)
 
         # Figure 5.2 and (5.2).
         add_contact_schedule(problem)
@@ -111,6 +117,10 @@ class SteadyState:
         if params.min_foot_impulse_share > 0:
             add_min_window_impulse(problem, window_floors(problem.N,
                                                           params.min_foot_impulse_share))
+
+    def set_values(self, problem: Any, params: SteadyStateParams) -> None:
+        """The average speed of (5.4), posed again on a gait built for another speed."""
+        problem.m.task.speed_target.set_value(params.speed)
 
     def check(self, traj: Any, params: SteadyStateParams, body_weight: float,
               eps: float) -> dict[str, tuple[float, float]]:
