@@ -128,3 +128,21 @@ def test_a_kept_problem_poses_another_request_exactly_as_a_new_build(
     for a, b in zip(data, _nlp_data(fresh), strict=True):
         np.testing.assert_array_equal(a, np.array(b, dtype=float))
     assert posed.problem.coordinate_bounds == fresh.problem.coordinate_bounds
+
+
+def test_a_kept_child_that_died_while_idle_is_replaced() -> None:
+    import os
+    import signal
+
+    close_idle_solvers()
+    try:
+        first = SolverChild(_hop(0.2))
+        assert _answer(first).kind == "trajectory"
+        [idle] = idle_solvers()
+        os.kill(idle, signal.SIGKILL)  # the OOM killer, say, while it waits
+        first.process.join(5.0)
+        second = SolverChild(_hop(0.6))
+        assert second.pid != idle
+        assert _answer(second).kind == "trajectory"
+    finally:
+        close_idle_solvers()

@@ -171,17 +171,20 @@ class SolverChild:
         self.keep = keep
         self.seed = request.seeds[0]
         layout = layout_key(request)
+        job = (request, dict(options or {}), checkpoint, deadline, heartbeats)
         self._worker = _take_worker(layout)
+        try:
+            self._worker.conn.send(job)
+        except (OSError, ValueError):  # a kept process that died while idle: a new one
+            self._worker.close()
+            self._worker = _Worker()
+            self._worker.conn.send(job)
         self._worker.layouts.add(layout)
         self._conn, self.process, self.pid = \
             self._worker.conn, self._worker.process, self._worker.pid
         with _lock:
             _running[self.pid] = self.seed
         self.outcome: Outcome | None = None
-        try:
-            self._conn.send((request, dict(options or {}), checkpoint, deadline, heartbeats))
-        except (OSError, ValueError):  # it died while idle: the outcome says so
-            self._died()
 
     @property
     def waitables(self) -> list[Any]:
