@@ -16,7 +16,7 @@ from traj_gen.request import PlanRequest
 
 
 def _hop(mu: float, seed: int = 0) -> PlanRequest:
-    return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=10, seeds=[seed],
+    return PlanRequest(robot="monopod", task="monopod-hop", mu=mu, nodes=8, seeds=[seed],
                        max_seed_attempts=1, final_eps=1.0, backend="casadi")
 
 
