@@ -107,8 +107,11 @@ def main() -> int:
         print(f"  replay with   .venv/bin/traj-gen replay {response.mcap_path}")
         return 0
     finally:
-        planner.shutdown()
+        # The executor first: an action server destroyed under a spinning executor leaves a
+        # task whose error nobody reads ("cannot use Destroyable ..." printed at exit).
         executor.shutdown()
+        spinner.join(5.0)
+        planner.shutdown()
         planner.destroy_node()
         caller.destroy_node()
         rclpy.try_shutdown()
