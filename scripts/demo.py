@@ -107,9 +107,11 @@ def main() -> int:
         print(f"  replay with   .venv/bin/traj-gen replay {response.mcap_path}")
         return 0
     finally:
-        # The executor first: an action server destroyed under a spinning executor leaves a
-        # task whose error nobody reads ("cannot use Destroyable ..." printed at exit).
-        executor.shutdown()
+        # A solve still running (Ctrl-C) is told to stop first; the executor then stops
+        # before the queue and the action server go, which ended under a spinning executor
+        # leave a task whose error nobody reads ("cannot use Destroyable ..." at exit).
+        planner.stop_solving()
+        executor.shutdown(timeout_sec=10.0)
         spinner.join(5.0)
         planner.shutdown()
         planner.destroy_node()

@@ -390,8 +390,13 @@ class PlannerNode(Node):
         except Exception:  # a count for feedback only
             return 0
 
+    def stop_solving(self) -> None:
+        """The running solve stops at its next check (before the executor is shut down:
+        a callback that solves would hold it up)."""
+        self._shutting_down.set()
+
     def shutdown(self) -> None:
-        self._shutting_down.set()  # the running solve stops at its next check
+        self.stop_solving()
         self.queue.stop(Outcome(False, "canceled: the planner is shutting down", canceled=True))
         self.publisher.stop()
         self._action.destroy()
