@@ -8,7 +8,7 @@ the same robot and task with a parameter changed. So the last built problems of 
 are kept here and used again by a request that poses the same NLP: the same request but for
 its seeds, time limit and final eps, its friction coefficient, which is a mutable Param of
 the model (problem.Problem.set_mu), and what its task poses again on a built problem (the
-task's ``value_fields`` and ``set_values``: the turn's angle).
+task's ``value_fields`` and ``set_values``: a turn's angle, a steady gait's speed).
 
 A kept problem is handed out as it was right after its build: every variable value and
 every mutable Param are put back first (a solve changes nothing else: bounds, fixed
@@ -36,7 +36,7 @@ from traj_gen.tasks import get_task
 
 # What a solve reads but the NLP's structure and bounds do not depend on.
 SOLVE_ONLY_FIELDS = ("seeds", "max_seed_attempts", "time_limit", "final_eps", "mu")
-KEEP = 2  # problems kept per process: a plan's own and its coarse mesh's
+KEEP = 2  # problems kept per thread: a plan's own and its coarse mesh's
 
 
 @dataclass
