@@ -110,7 +110,8 @@ class _Worker:
     """A solver process that solves one job after another, sent over its pipe."""
 
     def __init__(self) -> None:
-        ctx = _context()
+        with _lock:
+            ctx = _context()
         self.conn, child_end = ctx.Pipe(duplex=True)
         self.process = ctx.Process(target=_worker_main, name="traj_gen solver", daemon=True,
                                    args=(child_end,))
