@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import time
 from dataclasses import replace
@@ -43,6 +42,15 @@ STEADY = {"robot": "biped", "task": "steady-state", "target_speed": 2.0, "nodes"
           "extras": {"horizon": 1.0, "swing_height": 0.05}}
 
 
+def _process_cpu_s(pid: int) -> float:
+    """User + system CPU s of a live process (Linux /proc); NaN once it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except FileNotFoundError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
@@ -50,7 +58,7 @@ def _load() -> list[float]:
 def side_by_side(case: str = "hop") -> dict[str, Any]:
     """Seeds 0 and 1 of ``case``: one after the other here, then both in solver processes."""
     from traj_gen.planning.planner import plan
-    from traj_gen.planning.solver_process import SolverChild
+    from traj_gen.planning.solver_process import SolverChild, close_idle_solvers
     from traj_gen.request import PlanRequest
 
     fields, what = {"hop": (HOP, "monopod hop N=50"),
@@ -68,7 +76,7 @@ def side_by_side(case: str = "hop") -> dict[str, Any]:
     sequential = time.monotonic() - t0
     sequential_cpu = time.process_time() - cpu0
     load1 = _load()
-    children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    close_idle_solvers()  # new solver processes: their CPU is this run's alone
     t0 = time.monotonic()
     children = [SolverChild(r) for r in requests]
     ended: dict[int, float] = {}
@@ -79,9 +87,10 @@ def side_by_side(case: str = "hop") -> dict[str, Any]:
                 ended[k] = time.monotonic() - t0
         time.sleep(0.05)
     parallel = time.monotonic() - t0
-    children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    children_cpu = sum(getattr(children1, f) - getattr(children0, f)
-                       for f in ("ru_utime", "ru_stime"))
+    # The solver processes are the fork server's children, not ours (RUSAGE_CHILDREN never
+    # sees them): their CPU is read while they wait, kept, for the next solve.
+    children_cpu = sum(_process_cpu_s(c.pid) for c in children)
+    close_idle_solvers()
     walls = [r["wall_s"] for r in in_turn]
     at_once = [{"seed": c.seed, "wall_s": ended[k], "kind": c.outcome.kind,
                 "objective": c.outcome.value.stages[-1].objective
