@@ -148,7 +148,7 @@ def job_build(spec: dict[str, Any]) -> dict[str, Any]:
     from traj_gen.optimize.backends import get_backend
     from traj_gen.optimize.backends.base import ModelIndex
     from traj_gen.optimize.problem_size import problem_size
-    from traj_gen.planning.planner import build_problem
+    from traj_gen.planning.built_problems import build_problem
     from traj_gen.request import PlanRequest
     import_s = time.perf_counter() - t
 

@@ -288,6 +288,7 @@ def main() -> int:
         print(table(a.table))
         return 0
 
+    import traj_gen.planning.built_problems as built_problems
     import traj_gen.planning.planner as planner
     from traj_gen.errors import SolveFailed
     from traj_gen.optimize.backends.casadi_backend import CasadiBackend
@@ -303,7 +304,7 @@ def main() -> int:
     backend = _Probe(CasadiBackend(templated=not a.flat))
     _capture_cpu_la()
     holder: dict[str, Any] = {}
-    original_build = planner.build_problem
+    original_build = built_problems.build_problem
 
     def build(request: Any, robot: Any = None) -> Any:
         problem, task, params = original_build(request, robot)
@@ -312,7 +313,8 @@ def main() -> int:
             backend.subst = Substitution(problem)
         return problem, task, params
 
-    planner.build_problem = build  # plan() looks the name up at call time
+    # plan() builds through built_problems.build, which looks the name up at call time
+    built_problems.build_problem = build
     t0 = time.perf_counter()
     ok, verified, msg, stages, timings, traj = False, False, "", [], {}, None
     try:
@@ -327,7 +329,7 @@ def main() -> int:
         if exc.attempts and exc.attempts[0].verification:
             msg += f" failed checks {exc.attempts[0].verification.get('failed')}"
     finally:
-        planner.build_problem = original_build
+        built_problems.build_problem = original_build
     problem = holder["problem"]
     size = nlp_size(backend.inner, problem.m)
     size.update(ipopt_journal_size(backend.inner, problem.m))

@@ -31,7 +31,8 @@ REQUEST = {"robot": "biped", "task": "steady-state", "target_speed": 2.0, "frict
 def measure(nodes: int, iterations: int) -> dict[str, Any]:
     from traj_gen.optimize.backends import SolveOptions, get_backend
     from traj_gen.optimize.seeding import seed_problem
-    from traj_gen.planning.planner import PlannerSettings, build_problem
+    from traj_gen.planning.built_problems import build_problem
+    from traj_gen.planning.planner import PlannerSettings
     from traj_gen.request import PlanRequest
 
     request = PlanRequest(**REQUEST, nodes=nodes, seeds=[0], backend="casadi").validate()

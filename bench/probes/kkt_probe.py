@@ -91,7 +91,7 @@ def jacobian_rank(robot: str, nodes: int) -> dict[str, Any]:
 
     from traj_gen.optimize.backends.pyomo_converter import convert
     from traj_gen.optimize.seeding import seed_problem
-    from traj_gen.planning.planner import build_problem
+    from traj_gen.planning.built_problems import build_problem
 
     problem, _task, _params = build_problem(_request(robot, nodes, 1e-4))
     seed_problem(problem, 0, "consistent", 1.0)

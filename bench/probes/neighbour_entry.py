@@ -68,11 +68,11 @@ from traj_gen.optimize.ladder import LadderConfig, enter_at, run_ladder
 from traj_gen.optimize.problem_size import problem_size
 from traj_gen.optimize.seeding import set_within_bounds
 from traj_gen.optimize.trajectory_start import write_trajectory
+from traj_gen.planning.built_problems import build_problem
 from traj_gen.planning.neighbours import NeighbourRule
 from traj_gen.planning.planner import (
     NeighbourStart,
     PlannerSettings,
-    build_problem,
     plan,
     solved_record,
     verify,

@@ -22,7 +22,8 @@ from bench.neighbour_starts import problem_of
 from traj_gen.optimize.backends import ModelIndex, get_backend
 from traj_gen.optimize.ladder import LadderConfig, LadderState, enter_at, run_ladder
 from traj_gen.optimize.trajectory_start import point_multipliers, solver_point, write_trajectory
-from traj_gen.planning.planner import PlannerSettings, build_problem
+from traj_gen.planning.built_problems import build_problem
+from traj_gen.planning.planner import PlannerSettings
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import Trajectory
 

@@ -58,7 +58,8 @@ def main() -> int:
     from traj_gen.optimize.iteration_profile import summarize
     from traj_gen.optimize.ladder import run_ladder, schedule, with_final_eps
     from traj_gen.optimize.seeding import seed_problem
-    from traj_gen.planning.planner import PlannerSettings, build_problem, gait_seed_for
+    from traj_gen.planning.built_problems import build_problem
+    from traj_gen.planning.planner import PlannerSettings, gait_seed_for
     from traj_gen.request import PlanRequest
     from traj_gen.trajectory import StageStats
 

@@ -13,7 +13,6 @@ before the worker starts; the SLURM job script exports them). Settings: config/g
 from __future__ import annotations
 
 import contextlib
-import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,7 +21,7 @@ from typing import Any
 import yaml
 
 from traj_gen.errors import InvalidRequest
-from traj_gen.planning.solver_process import SINGLE_THREAD_ENV
+from traj_gen.planning.solver_process import SINGLE_THREAD_ENV, cores
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "grid.yaml"
 CLUSTERS = ("local", "slurm")
@@ -49,14 +48,6 @@ def load_config(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
             raise InvalidRequest(f"{section}.{bad[0]}", f"unknown key in {path.name}; "
                                  f"allowed: {list(allowed[section])}")
     return {k: dict(data.get(k) or {}) for k in allowed}
-
-
-def cores() -> int:
-    """Cores this process may use (the affinity mask, not the machine's count)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
 
 
 @contextlib.contextmanager

@@ -111,12 +111,26 @@ def build_problem(request: PlanRequest, robot: Any | None = None
     return problem, task, params
 
 
+def build(request: PlanRequest, robot: Any, backend: Backend,
+          lap: Callable[[str], None] = lambda _name: None) -> Built:
+    """The problem of ``request`` built anew and ``backend`` prepared for it (not kept).
+    ``lap(name)`` is called after each phase ("build_problem_s", "model_index_s",
+    "prepare_s")."""
+    problem, task, params = build_problem(request, robot)
+    lap("build_problem_s")
+    index = ModelIndex.build(problem.m)  # once: the backend and the size tally share it
+    lap("model_index_s")
+    backend.prepare(problem.m, index)
+    lap("prepare_s")
+    return Built(problem, task, params, backend, index, _Values(problem.m))
+
+
 def built_problem(request: PlanRequest, robot: Any, new_backend: Callable[[], Backend],
                   lap: Callable[[str], None] = lambda _name: None) -> tuple[Built, bool]:
     """(the problem of ``request`` ready to solve, whether it was kept from an earlier
     request). ``robot``: the loaded robot, or None to load it (a kept problem is only
-    used for the same robot object, or for one this function loaded). ``lap(name)`` is
-    called after each phase of a build ("build_problem_s", "model_index_s", "prepare_s")."""
+    used for the same robot object, or for one this function loaded). ``lap`` as for
+    build, or "kept_problem_s" once for a kept one."""
     key = (layout_key(request), None if robot is None else id(robot))
     kept = _kept().get(key)
     if kept is not None:
@@ -129,14 +143,7 @@ def built_problem(request: PlanRequest, robot: Any, new_backend: Callable[[], Ba
                 kept.task.set_values(kept.problem, params)
             lap("kept_problem_s")
             return replace(kept, params=params), True
-    problem, task, params = build_problem(request, robot)
-    lap("build_problem_s")
-    index = ModelIndex.build(problem.m)  # once: the backend and the size tally share it
-    lap("model_index_s")
-    backend = new_backend()
-    backend.prepare(problem.m, index)
-    lap("prepare_s")
-    built = Built(problem, task, params, backend, index, _Values(problem.m))
+    built = build(request, robot, new_backend(), lap)
     _kept()[key] = built
     while len(_kept()) > KEEP:
         _kept().popitem(last=False)

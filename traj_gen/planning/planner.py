@@ -43,7 +43,7 @@ from traj_gen.optimize.seeding import GaitSeed, seed_problem
 from traj_gen.optimize.settings import solver_settings
 from traj_gen.optimize.trajectory_start import point_multipliers, solver_point, write_trajectory
 from traj_gen.optimize.verify import VerifyTolerances, failure_summary, verify_trajectory
-from traj_gen.planning.built_problems import build_problem, built_problem
+from traj_gen.planning.built_problems import build, built_problem
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import validate_request
 from traj_gen.trajectory import StageStats, Trajectory
@@ -174,7 +174,7 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     ``request.backend`` names (e.g. an instrumented wrapper). Where the time went before
     and around the ladder is in ``traj.request["timings"]`` (or ``SolveFailed.timings``).
     """
-    from traj_gen.optimize.backends import ModelIndex, get_backend
+    from traj_gen.optimize.backends import get_backend
     from traj_gen.optimize.problem_size import problem_size
 
     validate_request(request)
@@ -191,17 +191,11 @@ def plan(request: PlanRequest, progress: Callable[[StageStats], None] | None = N
     timings: dict[str, float] = {}
     lap = _Laps(timings)
 
-    if backend is None:  # a caller's own backend (an instrumented one) is prepared anew
-        built, _kept = built_problem(request, robot, lambda: get_backend(request.backend), lap)
-        problem, task, params, backend, index = \
-            built.problem, built.task, built.params, built.backend, built.index
-    else:
-        problem, task, params = build_problem(request, robot)
-        lap("build_problem_s")
-        index = ModelIndex.build(problem.m)  # once: the backend and the size tally share it
-        lap("model_index_s")
-        backend.prepare(problem.m, index)
-        lap("prepare_s")
+    # A caller's own backend (an instrumented one) is prepared anew, on a new build.
+    built = build(request, robot, backend, lap) if backend is not None else \
+        built_problem(request, robot, lambda: get_backend(request.backend), lap)[0]
+    problem, task, params, backend, index = \
+        built.problem, built.task, built.params, built.backend, built.index
     size = dict(problem_size(problem.m, index))
     size.setdefault("complementarities", len(problem.complementarity_constraints()))
     lap("problem_size_s")

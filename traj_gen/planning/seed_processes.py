@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -60,7 +59,7 @@ from typing import Any
 
 from traj_gen.errors import Cancelled, InvalidRequest, SolveFailed
 from traj_gen.optimize.settings import solver_settings
-from traj_gen.planning.solver_process import Outcome, SolverChild, stop_all
+from traj_gen.planning.solver_process import Outcome, SolverChild, cores, stop_all
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import StageStats, Trajectory
 
@@ -113,9 +112,7 @@ class ProcessSettings:
         return cls(seed_workers=workers, solver_process=child, keep_solvers=keep)
 
     def workers(self, n_seeds: int) -> int:
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
-            else os.cpu_count() or 1
-        return max(1, min(self.seed_workers or cores, n_seeds))
+        return max(1, min(self.seed_workers or cores(), n_seeds))
 
     def mode(self, request: PlanRequest, stoppable: bool, n: int | None = None
              ) -> tuple[bool, str]:

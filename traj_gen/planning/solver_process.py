@@ -79,6 +79,14 @@ def _context() -> Any:
     return ctx
 
 
+def cores() -> int:
+    """Cores this process may use (the affinity mask, not the machine's count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def running_solvers() -> dict[int, int]:
     """pid -> seed of the solver children this process is running now (to watch or end
     one from outside, e.g. a test that stands in for the OOM killer)."""
@@ -99,11 +107,6 @@ def close_idle_solvers() -> None:
         _idle.clear()
     for w in workers:
         w.close()
-
-
-def _idle_limit() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
-        else os.cpu_count() or 1
 
 
 class _Worker:
@@ -145,7 +148,7 @@ def _take_worker(layout: str) -> _Worker:
 
 def _give_back(worker: _Worker) -> None:
     with _lock:
-        if worker.process.is_alive() and len(_idle) < _idle_limit():
+        if worker.process.is_alive() and len(_idle) < cores():
             _idle.append(worker)
             return
     worker.close()
@@ -255,8 +258,7 @@ def stop_all(children: list[SolverChild]) -> None:
             c.process.kill()
             c.process.join(1.0)
     for c in children:
-        if c.outcome is None:
-            c.outcome = Outcome("stopped")
+        c.outcome = Outcome("stopped")
         with _lock:
             _running.pop(c.pid, None)
         if not c._conn.closed:
