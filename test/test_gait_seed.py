@@ -15,8 +15,8 @@ import pytest
 
 from traj_gen.errors import InvalidRequest
 from traj_gen.optimize.seeding import seed_problem
+from traj_gen.planning.built_problems import build_problem
 from traj_gen.planning.keys import request_key
-from traj_gen.planning.planner import build_problem
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import validate_request
 from traj_gen.tasks.apex import apex_state

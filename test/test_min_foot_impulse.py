@@ -13,8 +13,8 @@ from helpers import WEIGHT, steady_like
 from traj_gen.errors import InvalidRequest
 from traj_gen.optimize.impulse import ImpulseFloor, floor_violation
 from traj_gen.optimize.verify import verify_trajectory
+from traj_gen.planning.built_problems import build_problem
 from traj_gen.planning.keys import request_key
-from traj_gen.planning.planner import build_problem
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import validate_request
 from traj_gen.tasks.contact_schedule import contact_windows, window_floors

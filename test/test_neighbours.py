@@ -211,7 +211,7 @@ def test_a_neighbour_start_that_fails_falls_back_to_the_seeds_beside_it_and_says
 def test_a_solution_written_into_its_own_problem_reads_back_and_another_n_keeps_its_times(
         library_with_a_hop):
     from traj_gen.optimize.trajectory_start import write_trajectory
-    from traj_gen.planning.planner import build_problem
+    from traj_gen.planning.built_problems import build_problem
 
     _lib, first = library_with_a_hop
     traj = replace(first.trajectory, point=None)  # its samples alone

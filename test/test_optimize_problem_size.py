@@ -6,7 +6,7 @@ import pyomo.environ as pe
 import pytest
 
 from traj_gen.optimize.problem_size import problem_size
-from traj_gen.planning.planner import build_problem
+from traj_gen.planning.built_problems import build_problem
 from traj_gen.request import PlanRequest
 from traj_gen.tasks.monopod_hop import MonopodHopParams
 

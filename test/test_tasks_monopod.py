@@ -54,7 +54,7 @@ def test_valid_request_and_round_trip():
 
 def test_task_adds_its_constraints():
     from traj_gen.model import load_robot
-    from traj_gen.planning.planner import build_problem
+    from traj_gen.planning.built_problems import build_problem
 
     problem, _task, _params = build_problem(PlanRequest(nodes=10, target_speed=1.0),
                                           load_robot("monopod"))

@@ -20,7 +20,7 @@ from traj_gen.optimize.backends import templated_converter as tc
 from traj_gen.optimize.backends.base import ModelIndex
 from traj_gen.optimize.backends.casadi_backend import CasadiBackend
 from traj_gen.optimize.backends.pyomo_converter import CasadiNLP, convert
-from traj_gen.planning.planner import build_problem
+from traj_gen.planning.built_problems import build_problem
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import validate_request
 

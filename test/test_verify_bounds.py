@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from traj_gen.optimize.verify import verify_trajectory
-from traj_gen.planning.planner import build_problem
+from traj_gen.planning.built_problems import build_problem
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import Trajectory
 
