@@ -35,6 +35,12 @@ other_side: 2.0
 # J within 5 % of the random-seed optimum or lower in 6 of 8; "lowest" median 75 s (38-301
 # s), the same 6 of 8, and the 1.5 m/s gait waited 743 s for its second start.
 keep: first
+# Where the robot is its own mirror image and the task has a mirrored parameter (a turn's
+# angle, the hop's heading), each solution is also a neighbour as its mirror image (a right
+# turn's mirror is a left turn), at its distance plus this (0: no mirrored neighbours). The
+# mirror satisfies the dynamics, contact and friction but starts and ends at the mirror of
+# the apex (docs/neighbours.md, "Mirror images").
+mirror: 0.0
 # How the ladder is entered from the neighbour: the schedule's J_torque stages from
 # enter_eps down to the request's final eps, the first with config/solver.yaml's
 # stage_options.neighbour. Chosen from the measurements in docs/benchmarks.md.

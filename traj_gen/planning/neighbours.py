@@ -9,6 +9,12 @@ neighbour is found without opening a file. ``nearest`` returns it with its dista
 a start from each, side by side, keeps the lower J); and ``steps_towards`` the requests
 between a neighbour and a farther request (each solved and recorded on the way, so the
 library grows along the path).
+
+Where the robot is its own mirror image (model/mirror.py) and the task names the parameters
+that the mirror negates (``mirror_odd``: a turn's angle), each recorded solution is also a
+neighbour as its mirror image, with those parameters negated, at its distance plus
+``rule.mirror``: the mirror satisfies the request's dynamics, contact and friction but not
+its start and end states, which are the mirror of the apex's.
 """
 
 from __future__ import annotations
@@ -20,11 +26,15 @@ from pathlib import Path
 from typing import Any
 
 from traj_gen.io.library import Library, is_id
+from traj_gen.model.description import load_description
+from traj_gen.model.mirror import MirrorMap
+from traj_gen.model.robot import resolve_robot_file
 from traj_gen.optimize.settings import load_yaml
 from traj_gen.planning.keys import keyed_params
 from traj_gen.planning.seed_processes import KEEPS
 from traj_gen.request import PlanRequest
 from traj_gen.tasks import get_task
+from traj_gen.trajectory import Trajectory
 
 SEEDINGS = ("auto", "random", "neighbour")
 _EQUAL = ("robot", "task", "friction")
@@ -48,6 +58,8 @@ class NeighbourRule:
     other_side: float = 2.0
     # Of the starts side by side: the first answer ("first") or the lowest J ("lowest").
     keep: str = "first"
+    # The distance a mirrored solution adds to its parameters' (0: no mirrored neighbours).
+    mirror: float = 0.0
 
     @classmethod
     def load(cls, overrides: dict[str, Any] | None = None) -> NeighbourRule:
@@ -62,7 +74,8 @@ class NeighbourRule:
                    enter_eps=float(data.get("enter_eps", 1e-4)),
                    multipliers=bool(data.get("multipliers", False)),
                    other_side=float(data.get("other_side", 2.0)),
-                   keep=str(data.get("keep", "first")))
+                   keep=str(data.get("keep", "first")),
+                   mirror=float(data.get("mirror", 0.0)))
         if not 0 < rule.max_distance <= rule.reach:
             raise ValueError(f"neighbours.max_distance: allowed (0, reach = {rule.reach}], "
                              f"got {rule.max_distance}")
@@ -76,6 +89,9 @@ class NeighbourRule:
             raise ValueError(f"neighbours.enter_eps: allowed > 0, got {rule.enter_eps}")
         if rule.keep not in KEEPS:
             raise ValueError(f"neighbours.keep: allowed {list(KEEPS)}, got {rule.keep!r}")
+        if not 0 <= rule.mirror <= rule.reach:
+            raise ValueError(f"neighbours.mirror: allowed [0, reach = {rule.reach}] (0: "
+                             f"off), got {rule.mirror}")
         if not 0 <= rule.other_side <= rule.reach:
             raise ValueError(f"neighbours.other_side: allowed [0, reach = {rule.reach}], "
                              f"got {rule.other_side}")
@@ -128,8 +144,39 @@ def _offsets(a: dict[str, Any], b: dict[str, Any], rule: NeighbourRule
 class Neighbour:
     trajectory_id: str
     path: Path
-    distance: float
-    description: dict[str, Any]
+    distance: float  # in the parameters (what steps_towards steps through)
+    description: dict[str, Any]  # the mirror's, for a mirrored neighbour
+    mirrored: bool = False  # start from the solution's mirror image (module docstring)
+    penalty: float = 0.0  # rule.mirror, for a mirrored neighbour
+
+    @property
+    def rank(self) -> float:
+        """The distance neighbours are chosen by."""
+        return self.distance + (self.penalty if self.mirrored else 0.0)
+
+
+def mirror_of(request: PlanRequest) -> tuple[MirrorMap, tuple[str, ...]] | None:
+    """The request's robot's mirror map and its task's mirror-odd parameters, or None when
+    there is no mirror (an asymmetric robot, a task that declares none)."""
+    odd = tuple(getattr(get_task(request.task), "mirror_odd", ()))
+    if not odd:
+        return None
+    mirror = MirrorMap.of(load_description(resolve_robot_file(request.robot)))
+    return None if mirror is None else (mirror, odd)
+
+
+def mirrored_trajectory(request: PlanRequest, traj: Trajectory) -> Trajectory:
+    """``traj``, a solution of the mirror image of ``request``'s problem, mirrored."""
+    mirror = mirror_of(request)
+    if mirror is None:
+        raise ValueError(f"a {request.robot} {request.task} has no mirror image")
+    return mirror[0].trajectory(traj, tuple(_REQUEST_FIELD.get(k, k) for k in mirror[1]))
+
+
+def mirrored_description(desc: dict[str, Any], odd: tuple[str, ...]) -> dict[str, Any]:
+    """``desc`` of a solution as its mirror image's: the ``odd`` numbers negated."""
+    numbers = {k: -v if k in odd else v for k, v in (desc.get("numbers") or {}).items()}
+    return {**desc, "numbers": numbers}
 
 
 def nearest(library: Library, request: PlanRequest, rule: NeighbourRule,
@@ -167,7 +214,8 @@ def _nearest_of(library: Library, request: PlanRequest, reach: float, rule: Neig
                 exclude: tuple[str, ...] = (),
                 accept: Callable[[dict[str, Any]], bool] | None = None) -> Neighbour | None:
     own = describe(request)
-    best: tuple[float, float, str] | None = None
+    mirror = mirror_of(request) if rule.mirror > 0 else None
+    best: tuple[float, float, bool, str] | None = None
     found: Neighbour | None = None
     for tid, entry in library.index().items():
         if tid in exclude or not is_id(tid) or not isinstance(entry, dict):
@@ -176,13 +224,19 @@ def _nearest_of(library: Library, request: PlanRequest, reach: float, rule: Neig
         path = library.folder / str(entry.get("file", ""))
         if not isinstance(desc, dict) or not path.is_file():
             continue
-        d = distance(own, desc, rule)
-        if d is None or d > reach or (accept is not None and not accept(desc)):
-            continue
         objective = entry.get("objective")
-        key = (d, objective if isinstance(objective, (int, float)) else math.inf, tid)
-        if best is None or key < best:
-            best, found = key, Neighbour(tid, path, d, desc)
+        J = objective if isinstance(objective, (int, float)) else math.inf
+        views = [(desc, False)]
+        if mirror is not None:
+            views.append((mirrored_description(desc, mirror[1]), True))
+        for view, mirrored in views:
+            d = distance(own, view, rule)
+            if d is None or (accept is not None and not accept(view)):
+                continue
+            neighbour = Neighbour(tid, path, d, view, mirrored, rule.mirror)
+            key = (neighbour.rank, J, mirrored, tid)
+            if neighbour.rank <= reach and (best is None or key < best):
+                best, found = key, neighbour
     return found
 
 

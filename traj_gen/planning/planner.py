@@ -73,12 +73,16 @@ class NeighbourStart:
     # The requests between it and the request, still to be solved on the way (plan).
     ahead: tuple[PlanRequest, ...] = ()
     origin: str = ""  # the library solution the steps began at (default: source)
+    # The start began as the mirror image of the library's solution (planning/neighbours.py;
+    # through any steps after it).
+    mirrored: bool = False
 
     def record(self) -> dict[str, Any]:
         """Where a solve started from, for its trajectory's ``request["start"]``."""
         return {"strategy": "neighbour", "neighbour": self.source,
                 "origin": self.origin or self.source, "distance": self.distance,
-                "steps": list(self.steps), "enter_eps": self.enter_eps}
+                "steps": list(self.steps), "enter_eps": self.enter_eps,
+                "mirrored": self.mirrored}
 
 
 @dataclass

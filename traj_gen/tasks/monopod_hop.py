@@ -76,6 +76,8 @@ class MonopodHop:
     name = "monopod-hop"
     robot = "monopod"
     Params = MonopodHopParams
+    # The parameters a mirror image negates (planning/neighbours.py): its heading.
+    mirror_odd = ("heading_deg",)
 
     def params(self, request: Any) -> MonopodHopParams:
         extras = dict(getattr(request, "extras", {}) or {})

@@ -99,6 +99,9 @@ class Turn(ApexTask):
 
     # What set_values poses again on a problem built for another turn (built_problems.py).
     value_fields = ("turn_angle",)
+    # The parameters a mirror image negates (planning/neighbours.py): a right turn's mirror
+    # is a left turn.
+    mirror_odd = ("turn_deg",)
 
     def apply(self, problem: Any, params: TurnParams) -> None:
         apex = params.apex
