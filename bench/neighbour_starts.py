@@ -7,6 +7,8 @@ problem itself, and is compared with the random-seed optimum of the same problem
         [--seeding auto|random|neighbour] [--time-limit S]
     python -m bench.neighbour_starts steady [--points CACHE_DIR]
     python -m bench.neighbour_starts hop [--seeds 0 1] [--points CACHE_DIR] [--multipliers]
+    python -m bench.neighbour_starts mirror-hop [--seeds 0 1] [--points CACHE_DIR] \
+        --rule mirror=1.5
 
 turns: leave-one-out over Table 6.1 (the nine 2 m/s turns at N = 100, mu 0.2): the library
     holds the optimum of the other eight and the steady gait; two angles no preset has
@@ -14,6 +16,8 @@ turns: leave-one-out over Table 6.1 (the nine 2 m/s turns at N = 100, mu 0.2): t
 steady: 1.5 and 3 m/s at N = 100 from the optima of the 1, 2 and 4 m/s gaits.
 hop: the monopod hop at N = 50 from a neighbour of another mu (0.2 from 1.0 and back, 0.5
     from either), each seed's random-seed solve against its neighbour start.
+mirror-hop: the hop along -45 deg from the same hop along +45 deg, its mirror image (with
+    ``--rule mirror=D``; without it, out of reach), on mu 0.2 and 1.0.
 Each case is one line of JSON (appended to ``--out``): wall time, iterations, the stage
 entered, J against the optimum, whether it verified, the neighbour and the steps taken.
 
@@ -234,9 +238,27 @@ def hop_cases(seeds: list[int], cache: Path | None = None
     return cases
 
 
+def mirror_hop_cases(seeds: list[int], cache: Path | None = None
+                     ) -> list[tuple[str, PlanRequest, Library, float | None]]:
+    """The hop along -45 deg on mu 0.2 and 1.0 from the same seed's hop along +45 deg (the
+    default heading) on the same surface, its mirror image; the library holds that hop only.
+    The reference J is the +45 deg hop's: by the symmetry, the two problems' optima are equal."""
+    cases = []
+    for seed in seeds:
+        for mu in (0.2, 1.0):
+            solved = (random_hop(mu, seed, cache) if cache is not None else
+                      serve(hop_request(mu, seed), None, log=lambda _text: None).trajectory)
+            lib = Library(tempfile.mkdtemp(prefix="neighbours-"))
+            record(lib, solved, hop_request(mu, seed))
+            away = replace(hop_request(mu, seed), extras={"heading_deg": -45.0})
+            cases.append((f"hop_mu{mu}_heading-45_from_+45_seed{seed}", away, lib,
+                          float(solved.stages[-1].objective)))
+    return cases
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("kind", choices=("turns", "steady", "hop"))
+    ap.add_argument("kind", choices=("turns", "steady", "hop", "mirror-hop"))
     ap.add_argument("--only", nargs="*", default=[])
     ap.add_argument("--seeds", nargs="*", type=int, default=[0, 1])
     ap.add_argument("--out", type=Path)
@@ -254,7 +276,8 @@ def main() -> None:
     rule = NeighbourRule.load(overrides) if overrides else None
     cases = {"turns": lambda: turn_cases(args.only, args.points),
              "steady": lambda: steady_cases(args.only, args.points),
-             "hop": lambda: hop_cases(args.seeds, args.points)}[args.kind]()
+             "hop": lambda: hop_cases(args.seeds, args.points),
+             "mirror-hop": lambda: mirror_hop_cases(args.seeds, args.points)}[args.kind]()
     for name, request, lib, reference in cases:
         request = replace(request, time_limit=args.time_limit)
         row = plan_case(name, request, lib, reference, seeding=args.seeding, rule=rule)

@@ -39,8 +39,13 @@ keep: first
 # angle, the hop's heading), each solution is also a neighbour as its mirror image (a right
 # turn's mirror is a left turn), at its distance plus this (0: no mirrored neighbours). The
 # mirror satisfies the dynamics, contact and friction but starts and ends at the mirror of
-# the apex (docs/neighbours.md, "Mirror images").
-mirror: 0.0
+# the apex (docs/neighbours.md, "Mirror images"). Table 6.1 at N = 100 from the mirror of
+# the opposite turn (2026-12-25): J above the start from a same-side neighbour 1.0 away in
+# all 6 turns that have one (1.20-2.61x the random-seed optimum, one infeasible); the 90 deg
+# turns, whose same-side neighbour is 2.0 away, right 90 answered (197 s, J 1.27x; none
+# before), left 90 61 s, J 1.27x (164 s, 1.57x). Monopod hop N = 50 along -45 deg from the
+# +45 deg one, 2 seeds x 2 mu: 1-29 s (out of reach before). bench/findings.md
+mirror: 1.5
 # How the ladder is entered from the neighbour: the schedule's J_torque stages from
 # enter_eps down to the request's final eps, the first with config/solver.yaml's
 # stage_options.neighbour. Chosen from the measurements in docs/benchmarks.md.

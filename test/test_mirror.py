@@ -143,6 +143,7 @@ def test_a_request_whose_library_holds_its_mirror_image_starts_from_it(library_w
     traj = served.trajectory
     start = traj.request["start"]
     assert start["used"] and start["mirrored"] and start["neighbour"] == first.trajectory_id
+    assert "started from the mirror image of the solved neighbour" in served.note
     assert traj.verification["passed"] and traj.request["seed_used"] is None
     assert traj.stages[-1].objective == pytest.approx(first.trajectory.stages[-1].objective,
                                                       rel=1e-2)

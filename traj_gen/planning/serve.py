@@ -246,7 +246,8 @@ def _started_from(start: dict[str, Any]) -> str:
         return f"the neighbour start did not answer ({start.get('message', '')}): {by}"
     origin = start.get("origin", start.get("neighbour"))
     chosen = next((c for c in candidates if c.get("neighbour") == origin), None)
-    text = f"started from the solved neighbour {origin}"
+    mirror = "the mirror image of " if start.get("mirrored") else ""
+    text = f"started from {mirror}the solved neighbour {origin}"
     if chosen is not None:
         text += f" at distance {chosen['distance']:.2f}"
     if start.get("steps"):
