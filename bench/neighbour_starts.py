@@ -124,6 +124,15 @@ def plan_case(name: str, request: PlanRequest, lib: Library, reference: float | 
             "note": served.note, "load": os.getloadavg()[0]}
 
 
+def report(row: dict[str, Any], out: Path | None) -> None:
+    """Print a case's row as a line of JSON, and append it to ``out`` when given."""
+    line = json.dumps(row, default=str)
+    print(line, flush=True)
+    if out is not None:
+        with open(out, "a") as f:
+            f.write(line + "\n")
+
+
 def cached(file: Path) -> Trajectory | None:
     """The trajectory ``keep`` put in ``file``, with its solver point; None if not there."""
     point = file.with_suffix(".point.npz")  # beside it, as the library keeps one
@@ -280,12 +289,8 @@ def main() -> None:
              "mirror-hop": lambda: mirror_hop_cases(args.seeds, args.points)}[args.kind]()
     for name, request, lib, reference in cases:
         request = replace(request, time_limit=args.time_limit)
-        row = plan_case(name, request, lib, reference, seeding=args.seeding, rule=rule)
-        line = json.dumps(row, default=str)
-        print(line, flush=True)
-        if args.out:
-            with open(args.out, "a") as f:
-                f.write(line + "\n")
+        report(plan_case(name, request, lib, reference, seeding=args.seeding, rule=rule),
+               args.out)
 
 
 if __name__ == "__main__":

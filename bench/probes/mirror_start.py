@@ -19,7 +19,6 @@ turn's own random-seed optimum, verified.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from pathlib import Path
@@ -27,7 +26,7 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from bench.neighbour_starts import RUNS, optimum, problem_of
+from bench.neighbour_starts import RUNS, optimum, problem_of, report
 from traj_gen.planning.neighbours import NeighbourRule, mirrored_trajectory
 from traj_gen.planning.planner import NeighbourStart, plan
 from traj_gen.trajectory import Trajectory
@@ -67,11 +66,7 @@ def main() -> None:
     args = ap.parse_args()
     rule = NeighbourRule.load()
     for name in args.turns:
-        line = json.dumps(case(name, rule, args.seed))
-        print(line, flush=True)
-        if args.out:
-            with open(args.out, "a") as f:
-                f.write(line + "\n")
+        report(case(name, rule, args.seed), args.out)
 
 
 if __name__ == "__main__":
