@@ -44,7 +44,8 @@ keep: first
 # all 6 turns that have one (1.20-2.61x the random-seed optimum, one infeasible); the 90 deg
 # turns, whose same-side neighbour is 2.0 away, right 90 answered (197 s, J 1.27x; none
 # before), left 90 61 s, J 1.27x (164 s, 1.57x). Monopod hop N = 50 along -45 deg from the
-# +45 deg one, 2 seeds x 2 mu: 1-29 s (out of reach before). bench/findings.md
+# +45 deg one's mirrored solver point, 2 seeds x 2 mu: 1.3-19.8 s, J 0.84-1.00x (out of
+# reach before). bench/findings.md "2026-12-25: mirrored neighbours"
 mirror: 1.5
 # How the ladder is entered from the neighbour: the schedule's J_torque stages from
 # enter_eps down to the request's final eps, the first with config/solver.yaml's

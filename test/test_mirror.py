@@ -24,6 +24,7 @@ from traj_gen.optimize.trajectory_start import write_trajectory
 from traj_gen.planning import neighbours
 from traj_gen.planning.built_problems import build_problem
 from traj_gen.planning.neighbours import NeighbourRule
+from traj_gen.planning.planner import NeighbourStart, plan
 from traj_gen.request import PlanRequest
 from traj_gen.trajectory import Trajectory
 
@@ -113,17 +114,29 @@ def library_with_a_hop(tmp_path_factory):
 
     lib = Library(tmp_path_factory.mktemp("library"))
     served = serve(_hop(), lib, seeding="random", log=lambda _text: None)
-    assert served.trajectory.verification["passed"]
+    assert served.trajectory.verification["passed"] and served.trajectory.point is not None
     return lib, served
 
 
 def test_a_hop_mirrored_breaks_nothing_in_the_mirrored_hop(library_with_a_hop):
     _lib, first = library_with_a_hop
-    mirrored = _mirror("monopod").trajectory(first.trajectory, ("heading_deg",))
     away = _hop(extras={"heading_deg": -45.0})
-    assert _broken(away, mirrored) == {}
+    mirrored = _mirror("monopod").trajectory(first.trajectory, ("heading_deg",))
+    assert mirrored.point is not None and mirrored.point.mirror is not None
+    assert _broken(away, mirrored) == {}  # written from its mirrored solver point
+    assert _broken(away, replace(mirrored, point=None)) == {}  # and from its samples
     # the same motion unmirrored breaks the heading it starts along (4.11)
-    assert _broken(away, first.trajectory)
+    assert _broken(away, replace(first.trajectory, point=None))
+
+
+def test_a_pyramid_hops_mirrored_solver_point_breaks_nothing():
+    from traj_gen.planning.serve import serve
+
+    here = _hop(friction="pyramid")
+    solved = serve(here, None, seeding="random", log=lambda _text: None).trajectory
+    mirrored = _mirror("monopod").trajectory(solved, ("heading_deg",))
+    # the pyramid's y+ and y- edges trade places; written wrong, the slip directions break
+    assert _broken(replace(here, extras={"heading_deg": -45.0}), mirrored) == {}
 
 
 def test_a_request_whose_library_holds_its_mirror_image_starts_from_it(library_with_a_hop):
@@ -144,11 +157,14 @@ def test_a_request_whose_library_holds_its_mirror_image_starts_from_it(library_w
     start = traj.request["start"]
     assert start["used"] and start["mirrored"] and start["neighbour"] == first.trajectory_id
     assert "started from the mirror image of the solved neighbour" in served.note
+    assert start["written"] == "mirrored solver point"
     assert traj.verification["passed"] and traj.request["seed_used"] is None
-    assert traj.stages[-1].objective == pytest.approx(first.trajectory.stages[-1].objective,
-                                                      rel=1e-2)
-    assert sum(s.iterations for s in traj.stages) < sum(
-        s.iterations for s in first.trajectory.stages)
+    # the mirrored point is the mirrored problem's solution: the stage goes as the hop's
+    # own problem restarted from its own point does
+    itself = plan(_hop(), start=NeighbourStart(first.trajectory, "itself",
+                                                enter_eps=rule.enter_eps))
+    assert [s.iterations for s in traj.stages] == [s.iterations for s in itself.stages]
+    assert traj.stages[-1].objective == pytest.approx(itself.stages[-1].objective, rel=1e-6)
     # the unmirrored solution, when it is nearer than the penalty, is preferred
     near = replace(away, extras={"heading_deg": 40.0})
     assert not neighbours.nearest(lib, near, rule).mirrored

@@ -70,6 +70,9 @@ class SolverPoint:
     values: np.ndarray
     lam_x: np.ndarray | None = None
     lam_g: np.ndarray | None = None
+    # The mirror map (model/mirror.py) through which these values, a solution of the mirror
+    # image's problem, are written; None: they are written as they are. Not saved.
+    mirror: Any = field(default=None, compare=False)
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)

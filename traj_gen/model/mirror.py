@@ -55,9 +55,10 @@ class MirrorMap:
 
     def trajectory(self, traj: Trajectory, odd_fields: tuple[str, ...] = ()) -> Trajectory:
         """The mirror of ``traj``: its samples, torques, forces and contact flags
-        mirrored, the request fields or extras ``odd_fields`` (a turn's angle) negated.
-        Without its solver point and extras (per-foot slacks that a written start
-        recomputes anyway)."""
+        mirrored, the request fields or extras ``odd_fields`` (a turn's angle) negated. Its
+        solver point, if any, is kept without its multipliers and marked to be written
+        through this map (optimize/trajectory_start.py); its extras (per-foot slacks that
+        a written start recomputes anyway) are dropped."""
         request = dict(traj.request)
         extras = dict(request.get("extras") or {})
         for name in odd_fields:
@@ -73,7 +74,9 @@ class MirrorMap:
                        tau=np.asarray(traj.tau, dtype=float)[:, list(self.joints)], grf=grf,
                        in_contact=np.asarray(traj.in_contact)[:, feet],
                        slipping=np.asarray(traj.slipping)[:, feet], request=request,
-                       extras={}, point=None, source_path="")
+                       extras={}, source_path="",
+                       point=None if traj.point is None else replace(
+                           traj.point, lam_x=None, lam_g=None, mirror=self))
 
 
 def _alike(a: LegSpec, b: LegSpec) -> bool:

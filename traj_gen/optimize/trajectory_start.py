@@ -19,12 +19,13 @@ stage after it makes it so.
 
 A trajectory that carries its solver point (Trajectory.point) of this problem's layout is
 written from that point instead: every variable exactly as the neighbour's solution had it,
-the friction force side recomputed only where mu differs. Written from the samples, the
-biped 45 deg turn (N = 100) differed from its point only in the friction angles' branch (by
-2 pi), yet the 52.5 deg turn took 345 iterations from its samples against 213 from its point
-(2026-12-24, bench/findings.md "the neighbour's solver point"). The point's multipliers
-(NeighbourStart.multipliers) are what let a problem restart where it stands: its own problem
-again in 45 iterations against 337.
+the friction force side recomputed only where mu differs. The point of a mirror image
+(SolverPoint.mirror, model/mirror.py) is first mapped through the mirror (mirrored_values).
+Written from the samples, the biped 45 deg turn (N = 100) differed from its point only in
+the friction angles' branch (by 2 pi), yet the 52.5 deg turn took 345 iterations from its
+samples against 213 from its point (2026-12-24, bench/findings.md "the neighbour's solver
+point"). The point's multipliers (NeighbourStart.multipliers) are what let a problem
+restart where it stands: its own problem again in 45 iterations against 337.
 """
 
 from __future__ import annotations
@@ -134,14 +135,61 @@ def point_multipliers(traj: Trajectory) -> WarmStart | None:
     return WarmStart(None, point.lam_x, point.lam_g)
 
 
-def _write_point(problem: Problem, traj: Trajectory) -> None:
-    assert traj.point is not None
+def _write_point(problem: Problem, traj: Trajectory, values: np.ndarray) -> None:
     variables = list(problem.m.component_data_objects(pe.Var, descend_into=True))
-    for var, value in zip(variables, traj.point.values, strict=True):
+    for var, value in zip(variables, values, strict=True):
         if not np.isnan(value):
             set_within_bounds(var, float(value))
     if abs(float(traj.request.get("mu", problem.spec.mu)) - problem.spec.mu) > 1e-12:
         problem.friction.write_forces(problem)
+
+
+# The variable families a mirror image maps (model/mirror.py), by their index sets: Q a
+# coordinate (negated where the mirror negates it), K a joint, F a foot, D4 the pyramid's
+# edges [x+, x-, y+, y-] (y+ and y- swap), A3 a force's axis (y negated); the friction
+# angle is negated too. Time steps and node times are their own mirror.
+_MIRRORED = frozenset({"q", "dq", "ddq", "q0", "dq0", "tt", "tt0", "hs", "taus", "grf", "rho",
+                       "fr_lt", "fr_sv", "fr_fs", "fr_th", "fr_beta", "fr_ds", "fr_gamma"})
+_NEGATED = frozenset({"fr_th"})
+_EDGES = (0, 1, 3, 2)
+
+
+def mirrored_values(problem: Problem, values: np.ndarray, mirror: Any) -> np.ndarray | None:
+    """``values``, a solver point of the mirror image of ``problem`` (the same layout), as
+    ``problem``'s own point: each variable takes its mirror counterpart's value, negated
+    where the mirror negates it. None when the model holds a variable family without a
+    known mirror (the start is then written from the samples)."""
+    variables = list(problem.m.component_data_objects(pe.Var, descend_into=True))
+    position = {id(v): i for i, v in enumerate(variables)}
+    sets: dict[str, list[str]] = {}
+    out = np.full(len(variables), np.nan)
+    for i, var in enumerate(variables):
+        family = var.parent_component()
+        name = family.local_name
+        if name not in _MIRRORED or family.parent_block() is not problem.m:
+            return None
+        if name not in sets:
+            sets[name] = [sub.local_name for sub in family.index_set().subsets()] \
+                if family.is_indexed() else []
+        raw = var.index()
+        index = list(raw) if isinstance(raw, tuple) else [raw]
+        sign = -1.0 if name in _NEGATED else 1.0
+        for k, kind in enumerate(sets[name]):
+            value = index[k]
+            if kind == "Q":
+                index[k], sign = mirror.coordinates[value], sign * mirror.signs[value]
+            elif kind == "K":
+                index[k] = mirror.joints[value]
+            elif kind == "F":
+                index[k] = mirror.feet[value]
+            elif kind == "D4":
+                index[k] = _EDGES[value]
+            elif kind == "A3" and value == 1:
+                sign = -sign
+        source = family[tuple(index) if len(index) > 1 else index[0]] \
+            if family.is_indexed() else family
+        out[i] = sign * values[position[id(source)]]
+    return out
 
 
 def write_trajectory(problem: Problem, traj: Trajectory) -> dict[str, Any]:
@@ -153,9 +201,15 @@ def write_trajectory(problem: Problem, traj: Trajectory) -> dict[str, Any]:
                          "problem")
     duration = float(traj.node_times[-1] - traj.node_times[0])
     if point_fits(problem, traj):
-        _write_point(problem, traj)
-        return {"nodes_from": traj.n_nodes, "nodes_to": problem.N, "duration_s": duration,
-                "written": "solver point"}
+        point = traj.point
+        assert point is not None
+        values = point.values if point.mirror is None else mirrored_values(
+            problem, point.values, point.mirror)
+        if values is not None:
+            _write_point(problem, traj, values)
+            return {"nodes_from": traj.n_nodes, "nodes_to": problem.N, "duration_s": duration,
+                    "written": "solver point" if point.mirror is None else
+                    "mirrored solver point"}
     m, N, Nn = problem.m, problem.N, traj.n_nodes
     node_times = np.asarray(traj.node_times, dtype=float)
     t0_all = np.interp(np.arange(N + 1) * Nn / N, np.arange(Nn + 1), node_times)

@@ -226,10 +226,9 @@ def _starts(request: PlanRequest, library: Library, rule: NeighbourRule
         except McapReadError as exc:
             why = why or f"the nearest neighbour's file is unreadable ({exc})"
             continue
-        if neighbour.mirrored:  # its solver point's layout is not mirrored: the samples
+        traj.point = library.point_of(neighbour.path)
+        if neighbour.mirrored:
             traj = neighbours.mirrored_trajectory(request, traj)
-        else:
-            traj.point = library.point_of(neighbour.path)
         starts.append(NeighbourStart(traj, neighbour.trajectory_id,
                                      neighbour.distance / len(steps), rule.enter_eps,
                                      multipliers=rule.multipliers, ahead=tuple(steps[:-1]),
