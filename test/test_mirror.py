@@ -170,6 +170,23 @@ def test_a_request_whose_library_holds_its_mirror_image_starts_from_it(library_w
     assert not neighbours.nearest(lib, near, rule).mirrored
 
 
+def test_a_mirror_is_never_the_second_start_on_the_other_side(tmp_path):
+    lib = Library(tmp_path)
+    for tid, heading in (("a" * 16, 45.0), ("b" * 16, 60.0)):
+        (tmp_path / f"monopod-hop_{tid}.mcap").write_bytes(b"")
+        lib.add(tid, tmp_path / f"monopod-hop_{tid}.mcap",
+                {"problem": neighbours.describe(_hop(extras={"heading_deg": heading})),
+                 "objective": 1.0})
+    scales = {**NeighbourRule.load().scales, "heading_deg": 50.0}
+    rule = NeighbourRule.load({"mirror": 0.1, "scales": scales})
+    # along 10 deg: a (+45) is 0.7 away, b (+60) 1.0 on the same side, b's mirror (-60)
+    # 1.4 + 0.1 on the other side
+    request = _hop(extras={"heading_deg": 10.0})
+    found = neighbours.nearest(lib, request, rule)
+    assert found.trajectory_id == "a" * 16 and not found.mirrored
+    assert neighbours.across(lib, request, rule, found) is None
+
+
 def test_the_rule_names_a_bad_mirror_distance():
     with pytest.raises(ValueError, match=r"neighbours\.mirror"):
         NeighbourRule.load({"mirror": -1.0})

@@ -206,15 +206,18 @@ def across(library: Library, request: PlanRequest, rule: NeighbourRule,
         there = _offsets(own, desc, rule) or {}
         return sum(v * there.get(k, 0.0) for k, v in towards.items()) < 0
 
+    # A mirror image is taken only as the nearest: where the request had a solution on its
+    # own side within 1.0, the mirror ended above it in 6 of 6 Table 6.1 turns (2026-12-25).
     return _nearest_of(library, request, rule.other_side, rule,
-                       (neighbour.trajectory_id,), opposite)
+                       (neighbour.trajectory_id,), opposite, mirrors=False)
 
 
 def _nearest_of(library: Library, request: PlanRequest, reach: float, rule: NeighbourRule,
                 exclude: tuple[str, ...] = (),
-                accept: Callable[[dict[str, Any]], bool] | None = None) -> Neighbour | None:
+                accept: Callable[[dict[str, Any]], bool] | None = None,
+                mirrors: bool = True) -> Neighbour | None:
     own = describe(request)
-    mirror = mirror_of(request) if rule.mirror > 0 else None
+    mirror = mirror_of(request) if mirrors and rule.mirror > 0 else None
     best: tuple[float, float, bool, str] | None = None
     found: Neighbour | None = None
     for tid, entry in library.index().items():
