@@ -147,12 +147,12 @@ class Neighbour:
     distance: float  # in the parameters (what steps_towards steps through)
     description: dict[str, Any]  # the mirror's, for a mirrored neighbour
     mirrored: bool = False  # start from the solution's mirror image (module docstring)
-    penalty: float = 0.0  # rule.mirror, for a mirrored neighbour
+    penalty: float = 0.0  # what choosing it adds to its distance: rule.mirror for a mirror
 
     @property
     def rank(self) -> float:
         """The distance neighbours are chosen by."""
-        return self.distance + (self.penalty if self.mirrored else 0.0)
+        return self.distance + self.penalty
 
 
 def mirror_of(request: PlanRequest) -> tuple[MirrorMap, tuple[str, ...]] | None:
@@ -236,7 +236,8 @@ def _nearest_of(library: Library, request: PlanRequest, reach: float, rule: Neig
             d = distance(own, view, rule)
             if d is None or (accept is not None and not accept(view)):
                 continue
-            neighbour = Neighbour(tid, path, d, view, mirrored, rule.mirror)
+            neighbour = Neighbour(tid, path, d, view, mirrored,
+                                  rule.mirror if mirrored else 0.0)
             key = (neighbour.rank, J, mirrored, tid)
             if neighbour.rank <= reach and (best is None or key < best):
                 best, found = key, neighbour
